@@ -1,0 +1,33 @@
+# dftc: the two quickstart commands are `make reproduce` and `make test`.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV   := .venv
+BIN    := $(VENV)/bin
+OUT    ?= out
+
+.PHONY: reproduce test docs bench clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+# reinstall whenever pyproject.toml changes (the stamp is older than it)
+$(VENV)/.installed: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e .
+	touch $@
+
+$(VENV)/.installed-test: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $@ $(VENV)/.installed
+
+reproduce: $(VENV)/.installed
+	$(BIN)/dftc reproduce --out $(OUT)
+
+test: $(VENV)/.installed-test
+	$(BIN)/python -m pytest
+
+# regenerate docs/REPRODUCTION.md and docs/figures/ from the current code
+docs: $(VENV)/.installed
+	$(BIN)/dftc reproduce --out $(OUT) --docs docs
+
+clean:
+	rm -rf $(OUT) .pytest_cache

@@ -1,0 +1,84 @@
+"""The command line: ``dftc run``, ``dftc reproduce``, ``dftc validate``.
+
+Bad input ends with one line on stderr that names the field and what is
+allowed, and exit code 2. A run that diverges keeps what it computed, says
+where it stopped, and exits with code 1.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+EXIT_DIVERGED = 1
+EXIT_BAD_INPUT = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="dftc", description=(
+        "Decentralized fault-tolerant control of modular robot manipulators: each joint runs a "
+        "sliding-mode observer that estimates its actuator fault and a dual closed-loop integral "
+        "sliding-mode controller that compensates it (Zhao, Li, Liu, Li, PLoS ONE 2015)."))
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    r = sub.add_parser("run", help="run one scenario file", description=(
+        "Run a scenario TOML file. Writes DIR/<scenario name>/metrics.json, trace.npz and figures."))
+    r.add_argument("scenario", help="scenario file (.toml), or the name of a shipped one (paper_config_a, paper_config_b)")
+    r.add_argument("--out", default="out", help="output folder (default: out)")
+    r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    rp = sub.add_parser("reproduce", help="run the paper's two configurations and write report.md", description=(
+        "Run the shipped scenarios paper_config_a and paper_config_b, their fault-free twins and a "
+        "step-halving check; write figures, metrics and DIR/report.md."))
+    rp.add_argument("--out", default="out", help="output folder (default: out)")
+    rp.add_argument("--docs", default=None, help="also write REPRODUCTION.md and figures/ into this folder")
+    rp.add_argument("--no-step-check", action="store_true", help="skip the dt-halving check")
+    v = sub.add_parser("validate", help="check a scenario file and exit", description=(
+        "Parse and validate a scenario file; print its name and joint count, or the first problem."))
+    v.add_argument("scenario")
+    return p
+
+
+def _load(ref: str):
+    from .scenario import SHIPPED, load, shipped
+    if ref in SHIPPED and not Path(ref).exists():
+        return shipped(ref)
+    return load(ref)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    from .scenario import ScenarioError
+    try:
+        if args.command == "validate":
+            sc = _load(args.scenario)
+            print(f"{sc.name}: valid ({sc.n_joints} joints, {len(sc.faults)} faults)")
+            return 0
+        if args.command == "run":
+            sc = _load(args.scenario)
+            from .outputs import write_run
+            from .sim import simulate
+            tr = simulate(sc)
+            m = write_run(tr, args.out, figures=not args.no_figures)
+            print(f"{sc.name}: {m['simulated_time']:g} s simulated in {m['wall_time_s']:.2f} s -> "
+                  f"{Path(args.out) / sc.name}")
+            if not tr.completed:
+                print(f"dftc: {sc.name}: {tr.message}", file=sys.stderr)
+                return EXIT_DIVERGED
+            return 0
+        if args.command == "reproduce":
+            from .reproduce import reproduce
+            res = reproduce(args.out, check_step=not args.no_step_check, docs_dir=args.docs)
+            print(f"report: {Path(args.out) / 'report.md'}")
+            return 0 if all(m["completed"] for m in res.metrics.values()) else EXIT_DIVERGED
+    except ScenarioError as exc:
+        print(f"dftc: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,101 @@
+"""JointModule: the observer and the controller of ONE joint, fed local signals only.
+
+``joint_step`` is what a joint module's processor runs once per sample period:
+its inputs are that joint's measured position and velocity, its own reference,
+its own parameter row and its own state row. Nothing about any other joint
+enters, which is the decentralized structure of the paper (Fig 1).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from . import layout as L
+from .controller import controller_step
+from .observer import observer_estimate, observer_propagate
+from .rbf import RBFLayout, rbf_eval
+
+
+@njit(cache=True)
+def joint_step(p, x, q, dq, qd, dqd, ddqd, cf, bf, cg, bg, cpo, bpo, cpc, bpc, scratch, Ts):
+    """One sample of joint i: DSMO estimate (Eq 26) -> torque (Eq 48) -> DSMO and weight updates.
+
+    ``p`` and ``x`` are joint i's parameter and state rows; ``scratch`` is a work row.
+    Returns the torque command u_i to hold until the next sample.
+    """
+    kf = cf.shape[0]
+    kg = cg.shape[0]
+    kpo = cpo.shape[0]
+    kpc = cpc.shape[0]
+    thfo, thgo, thpo, thf, thg, thp, _ = L.weight_offsets(kf, kg, kpo, kpc)
+    sig_f = scratch[0:kf]
+    sig_g = scratch[kf:kf + kg]
+    sig_po = scratch[kf + kg:kf + kg + kpo]
+    sig_pc = scratch[kf + kg + kpo:kf + kg + kpo + kpc]
+    rbf_eval(cf, bf, q, dq, sig_f)
+    rbf_eval(cg, bg, q, 0.0, sig_g)
+    fa_hat, v2s, g_hat_o, e2 = observer_estimate(p, x, q, dq, sig_g, kg, thgo)
+    u = controller_step(p, x, q, dq, qd, dqd, ddqd, fa_hat, sig_f, sig_g, cpc, bpc, sig_pc,
+                        kf, kg, kpc, thf, thg, thp, Ts)
+    observer_propagate(p, x, q, dq, u, v2s, g_hat_o, e2, sig_f, sig_g, cpo, bpo, sig_po,
+                       kf, kg, kpo, thfo, thgo, thpo, Ts)
+    x[L.U] = u
+    x[L.FA_HAT] = fa_hat
+    x[L.G_HAT_O] = g_hat_o
+    x[L.E2] = e2
+    return u
+
+
+@dataclass(frozen=True)
+class Networks:
+    """The RBF layouts every joint module uses (one parameter set for all)."""
+
+    f: RBFLayout    # inputs (q_i, dq_i), Eqs (11), (42)
+    g: RBFLayout    # input q_i, Eqs (12), (43)
+    p_obs: RBFLayout  # input |e_i2|, Eq (16)
+    p_ctrl: RBFLayout  # input |s_iv|, Eq (47)
+
+    def arrays(self):
+        return (self.f.centres, self.f.inv_two_b2, self.g.centres, self.g.inv_two_b2,
+                self.p_obs.centres, self.p_obs.inv_two_b2, self.p_ctrl.centres, self.p_ctrl.inv_two_b2)
+
+    @property
+    def state_width(self) -> int:
+        return L.weight_offsets(self.f.size, self.g.size, self.p_obs.size, self.p_ctrl.size)[-1]
+
+    @property
+    def scratch_width(self) -> int:
+        return self.f.size + self.g.size + self.p_obs.size + self.p_ctrl.size
+
+
+class JointModule:
+    """Python handle on one joint module: parameters fixed at construction, state inside.
+
+    >>> jm = JointModule(params_row, networks, Ts=1e-4)    # doctest: +SKIP
+    >>> u = jm.step(q, dq, qd, dqd, ddqd)                   # doctest: +SKIP
+    """
+
+    def __init__(self, params: np.ndarray, networks: Networks, Ts: float):
+        self.params = np.ascontiguousarray(params, dtype=np.float64)
+        self.networks = networks
+        self.Ts = float(Ts)
+        self._arrays = networks.arrays()
+        self.state = np.zeros(networks.state_width)
+        self._scratch = np.zeros(networks.scratch_width)
+
+    def reset(self, q0: float, dq0: float) -> None:
+        """Zero the weights and integrals; start the observer at the measured state."""
+        self.state[:] = 0.0
+        self.state[L.X1_HAT] = q0
+        self.state[L.X2_HAT] = dq0
+
+    def step(self, q: float, dq: float, qd: float, dqd: float, ddqd: float) -> float:
+        """Run one sample with this joint's own signals; returns the torque command."""
+        return joint_step(self.params, self.state, q, dq, qd, dqd, ddqd, *self._arrays,
+                          self._scratch, self.Ts)
+
+    @property
+    def fault_estimate(self) -> float:
+        return float(self.state[L.FA_HAT])

@@ -1,0 +1,99 @@
+"""The paper's two simulations, end to end: runs, fault-free twins, a step check, report."""
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+from .metrics import run_metrics
+from .outputs import _clean, write_run
+from .report import write_report
+from .scenario import SHIPPED, Scenario, from_dict, shipped
+from .sim import build, simulate
+
+STEP_TOLERANCE = 0.05
+
+
+def fault_free(sc: Scenario) -> Scenario:
+    """The same scenario without its faults (name suffixed _nofault)."""
+    raw = sc.to_dict()
+    raw["faults"] = []
+    raw["name"] = sc.name + "_nofault"
+    return from_dict(raw, sc.source)
+
+
+def _changes(base: dict, other: dict) -> list[dict]:
+    rows = []
+    for jb, jh in zip(base["joints"], other["joints"]):
+        for key, vb in jb.items():
+            vh = jh[key]
+            if key in ("joint", "faulty", "fault_onset") or vb is None or vh is None:
+                continue
+            scale = max(abs(vb), abs(vh))
+            rel = abs(vh - vb) / scale if scale > 0 else 0.0
+            rows.append({"joint": jb["joint"], "metric": key, "base": vb, "other": vh, "relative_change": rel})
+    return rows
+
+
+def step_check(sc: Scenario, perturbation: float = 1e-9) -> dict:
+    """Rerun with the plant step halved (controller period unchanged); relative change of every metric.
+
+    For scale, the same scenario is also rerun at the same step with every initial joint angle
+    moved by ``perturbation`` rad: under hard switching the closed loop is sensitive to its
+    initial state, and that rerun shows how much of a metric's change is this sensitivity.
+    """
+    base = _clean(run_metrics(simulate(sc)))
+    half = _clean(run_metrics(simulate(sc.with_simulation(dt=sc.simulation["dt"] / 2))))
+    q0 = build(sc).q0 + perturbation
+    nudged = _clean(run_metrics(simulate(sc.with_simulation(q0=[float(v) for v in q0]))))
+    rows = _changes(base, half)
+    worst = max(rows, key=lambda r: r["relative_change"])
+    nudge_rows = _changes(base, nudged)
+    worst_nudge = max(nudge_rows, key=lambda r: r["relative_change"])
+    same = next(r for r in nudge_rows if r["joint"] == worst["joint"] and r["metric"] == worst["metric"])
+    return {"scenario": sc.name, "dt": sc.simulation["dt"], "dt_half": sc.simulation["dt"] / 2,
+            "control_period": sc.simulation["control_period"], "rows": rows, "worst": worst,
+            "passed": worst["relative_change"] < STEP_TOLERANCE,
+            "perturbation_rad": perturbation, "perturbed_rows": nudge_rows, "perturbed_worst": worst_nudge,
+            "perturbed_same_metric": same}
+
+
+@dataclass
+class Reproduction:
+    metrics: dict        # scenario name -> metrics
+    fault_free: dict     # scenario name -> metrics of its fault-free twin
+    scenarios: dict      # scenario name -> Scenario
+    step: dict           # scenario name -> step_check result
+
+
+def reproduce(out_dir: str | Path, figures: bool = True, check_step: bool = True,
+              docs_dir: str | Path | None = None, log=print) -> Reproduction:
+    """Run both paper configurations; write DIR/<name>/..., DIR/report.md (and docs if asked)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    res = Reproduction({}, {}, {}, {})
+    for name in SHIPPED:
+        sc = shipped(name)
+        res.scenarios[name] = sc
+        log(f"running {name} ...")
+        tr = simulate(sc)
+        if not tr.completed:
+            log(f"{name}: {tr.message}")
+        res.metrics[name] = write_run(tr, out, figures)
+        log(f"running {name} without its fault ...")
+        res.fault_free[name] = write_run(simulate(fault_free(sc)), out, figures=False)
+        if check_step:
+            log(f"step check for {name} (dt halved) ...")
+            res.step[name] = step_check(sc)
+            (out / name / "step_check.json").write_text(json.dumps(res.step[name], indent=2) + "\n")
+    write_report(res, out / "report.md", image_prefix="")
+    if docs_dir is not None:
+        docs = Path(docs_dir)
+        fig_dir = docs / "figures"
+        for name in SHIPPED:
+            (fig_dir / name).mkdir(parents=True, exist_ok=True)
+            for png in (out / name).glob("*.png"):
+                shutil.copy(png, fig_dir / name / png.name)
+        write_report(res, docs / "REPRODUCTION.md", image_prefix="figures/")
+    return res

@@ -1,0 +1,28 @@
+"""Joint friction of Eqs (63)/(64): viscous + position-dependent + Coulomb.
+
+The Coulomb term sgn(dq) is regularised as tanh(dq / v_c) when v_c > 0. A
+fixed-step integrator meets the discontinuity of sgn at every velocity reversal
+at a step-dependent point; under the chattering torques of the paper's gains
+that made the run's metrics depend on the step (docs/derivation.md, D9).
+v_c = 0 restores the exact sgn.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# columns of a friction table (one row per joint)
+VISCOUS, COULOMB, POS_AMP, POS_FREQ, COULOMB_VEL = 0, 1, 2, 3, 4
+
+
+@njit(cache=True)
+def friction_eq63(viscous, coulomb, pos_amp, pos_freq, coulomb_vel, q, dq):
+    """F_i = viscous dq + pos_amp sin(pos_freq q) + coulomb sgn(dq), sgn -> tanh(dq / v_c) if v_c > 0."""
+    s = np.tanh(dq / coulomb_vel) if coulomb_vel > 0.0 else np.sign(dq)
+    return viscous * dq + pos_amp * np.sin(pos_freq * q) + coulomb * s
+
+
+def table(friction: list[dict]) -> np.ndarray:
+    """Scenario friction entries -> (n, 5) table."""
+    return np.array([[f["viscous"], f["coulomb"], f["position_amplitude"], f["position_frequency"],
+                      f["coulomb_velocity"]] for f in friction], dtype=np.float64).reshape(len(friction), 5)

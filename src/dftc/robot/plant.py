@@ -1,0 +1,97 @@
+"""The plant of Eq (1) with friction, as one compiled interface over every model kind.
+
+A plant is passed into the compiled loop as a tuple
+``(kind, cf_params, R0, p0, axis, mass, com, inertia, gravity)``: ``kind`` 0 is
+the closed-form 2-link arm (``cf_params`` used), 1 a serial chain (the chain
+arrays used). Both kinds carry their chain arrays, which give the local split
+of Eq (2) for any model.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .chain import Chain, forward_dynamics, gravity_vector, mass_matrix, workspace_size
+from .closed_form import config_a_chain, config_a_params, two_link_forward_dynamics
+from .config_b import config_b_chain
+from .friction import COULOMB, COULOMB_VEL, POS_AMP, POS_FREQ, VISCOUS, friction_eq63
+
+CLOSED_FORM_2LINK = 0
+CHAIN = 1
+
+
+@dataclass(frozen=True)
+class Plant:
+    """A rigid-body model with its joint friction table (n, 5)."""
+
+    name: str
+    kind: int
+    chain: Chain
+    cf_params: np.ndarray
+    friction: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.chain.n
+
+    def compiled(self) -> tuple:
+        a = self.chain.arrays()
+        return (self.kind, self.cf_params, a.R0, a.p0, a.axis, a.mass, a.com, a.inertia, a.gravity)
+
+    def workspace(self) -> np.ndarray:
+        return np.zeros(workspace_size(self.n) + 4 * self.n)
+
+    def local_split(self) -> list[dict]:
+        """The module-local terms of Eq (2) for every joint i: M_i and G_i(q_i) = a sin q_i + b cos q_i + c.
+
+        M_i(q_i) and G_i(q_i) are M_ii(q) and G_i(q) with every other joint at its zero position.
+        In a serial chain of revolute joints M_ii does not depend on q_i, so M_i is a constant and
+        C_i = 1/2 dM_i/dq_i dq_i = 0; rotating one joint moves its subtree's centre of mass on a
+        circle, so G_i(q_i) is exactly a sinusoid plus a constant.
+        """
+        a = self.chain.arrays()
+        n = self.n
+        work = np.zeros(workspace_size(n))
+        M = np.zeros((n, n))
+        G = np.zeros(n)
+        out = []
+        for i in range(n):
+            q = np.zeros(n)
+            mass_matrix(a.R0, a.p0, a.axis, a.mass, a.com, a.inertia, q, M, work)
+            g_at = []
+            for qi in (0.0, 0.5 * np.pi, np.pi):
+                q[i] = qi
+                gravity_vector(a.R0, a.p0, a.axis, a.mass, a.com, a.inertia, a.gravity, q, G, work)
+                g_at.append(G[i])
+            c = 0.5 * (g_at[0] + g_at[2])
+            out.append({"M": float(M[i, i]), "grav_sin": float(g_at[1] - c),
+                        "grav_cos": float(0.5 * (g_at[0] - g_at[2])), "grav_const": float(c)})
+        return out
+
+
+def build_plant(model: str, friction: np.ndarray) -> Plant:
+    """The named model of a scenario's [robot] table with its friction table."""
+    if model == "config_a":
+        return Plant(model, CLOSED_FORM_2LINK, config_a_chain(), config_a_params(), friction)
+    if model == "config_a_chain":
+        return Plant(model, CHAIN, config_a_chain(), config_a_params(), friction)
+    if model == "config_b":
+        return Plant(model, CHAIN, config_b_chain(), np.zeros(8), friction)
+    raise ValueError(f"robot.model: unknown model {model!r}")
+
+
+@njit(cache=True)
+def accelerations(plant, work, friction, q, dq, tau, ddq):
+    """ddq = M^-1 (tau - F(q, dq) - C dq - G), Eq (1); tau is the torque the actuators deliver."""
+    n = q.shape[0]
+    net = work[-n:]
+    for i in range(n):
+        net[i] = tau[i] - friction_eq63(friction[i, VISCOUS], friction[i, COULOMB], friction[i, POS_AMP],
+                                        friction[i, POS_FREQ], friction[i, COULOMB_VEL], q[i], dq[i])
+    if plant[0] == CLOSED_FORM_2LINK:
+        two_link_forward_dynamics(plant[1], q, dq, net, ddq)
+    else:
+        forward_dynamics(plant[2], plant[3], plant[4], plant[5], plant[6], plant[7], plant[8],
+                         q, dq, net, ddq, work[:-n])

@@ -1,0 +1,340 @@
+"""The scenario schema: parse a TOML file, validate every field, fill defaults.
+
+A scenario is plain data. Every key is checked: unknown keys, wrong types and
+out-of-range values raise ``ScenarioError`` with a one-line message naming the
+field and what is allowed. Fault expressions are parsed by ``dftc.expr`` (an
+AST whitelist); scenario text is never evaluated.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Callable
+
+from . import expr
+
+ROBOT_MODELS = {"config_a": 2, "config_a_chain": 2, "config_b": 4}
+
+
+class ScenarioError(ValueError):
+    """A scenario field is missing, unknown, of the wrong type or out of range."""
+
+
+# ----------------------------------------------------------------------------- field checks
+
+def _num(lo: float | None = None, hi: float | None = None, lo_open=False, hi_open=False):
+    def check(path, v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ScenarioError(f"{path}: expected a finite number, got {v!r}")
+        v = float(v)
+        if lo is not None and (v < lo or (lo_open and v == lo)):
+            raise ScenarioError(f"{path}: must be {'>' if lo_open else '>='} {lo:g}, got {v:g}")
+        if hi is not None and (v > hi or (hi_open and v == hi)):
+            raise ScenarioError(f"{path}: must be {'<' if hi_open else '<='} {hi:g}, got {v:g}")
+        return v
+    check.what = "number"
+    return check
+
+
+def _int(lo: int, hi: int):
+    def check(path, v):
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ScenarioError(f"{path}: expected an integer, got {v!r}")
+        if not lo <= v <= hi:
+            raise ScenarioError(f"{path}: must be an integer in [{lo}, {hi}], got {v}")
+        return v
+    return check
+
+
+def _bool(path, v):
+    if not isinstance(v, bool):
+        raise ScenarioError(f"{path}: expected true or false, got {v!r}")
+    return v
+
+
+def _str(path, v):
+    if not isinstance(v, str) or not v.strip():
+        raise ScenarioError(f"{path}: expected a non-empty string, got {v!r}")
+    return v
+
+
+def _name(path, v):
+    v = _str(path, v)
+    if not all(c.isalnum() or c in "-_" for c in v):
+        raise ScenarioError(f"{path}: use letters, digits, '-' and '_' only, got {v!r}")
+    return v
+
+
+def _choice(*options):
+    def check(path, v):
+        if v not in options:
+            raise ScenarioError(f"{path}: must be one of {', '.join(map(repr, options))}, got {v!r}")
+        return v
+    return check
+
+
+def _range3(path, v):
+    """[lo, hi, count] for an RBF grid axis."""
+    if not isinstance(v, list) or len(v) != 3:
+        raise ScenarioError(f"{path}: expected [low, high, count], got {v!r}")
+    lo = _num()(f"{path}[0]", v[0])
+    hi = _num()(f"{path}[1]", v[1])
+    cnt = _int(1, 50)(f"{path}[2]", v[2])
+    if cnt > 1 and not hi > lo:
+        raise ScenarioError(f"{path}: high must exceed low, got {v!r}")
+    return [lo, hi, cnt]
+
+
+def _pairs(path, v):
+    """[[amplitude, frequency], ...] for trajectory terms."""
+    if not isinstance(v, list):
+        raise ScenarioError(f"{path}: expected a list of [amplitude, frequency] pairs, got {v!r}")
+    out = []
+    for k, pair in enumerate(v):
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise ScenarioError(f"{path}[{k}]: expected [amplitude, frequency], got {pair!r}")
+        out.append([_num()(f"{path}[{k}][0]", pair[0]), _num(0.0)(f"{path}[{k}][1]", pair[1])])
+    return out
+
+
+def _vector(path, v):
+    if not isinstance(v, list) or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v):
+        raise ScenarioError(f"{path}: expected a list of finite numbers, got {v!r}")
+    return [float(x) for x in v]
+
+
+def _table(path: str, data: Any, spec: dict[str, tuple[Callable, Any]]) -> dict:
+    """Validate one TOML table against ``spec`` = {key: (check, default)}; default REQUIRED = must be given."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path}: expected a table, got {type(data).__name__}")
+    unknown = sorted(set(data) - set(spec))
+    if unknown:
+        raise ScenarioError(f"{path}.{unknown[0]}: unknown key (allowed: {', '.join(sorted(spec))})")
+    out = {}
+    for key, (check, default) in spec.items():
+        p = f"{path}.{key}" if path else key
+        if key in data:
+            out[key] = check(p, data[key])
+        elif default is REQUIRED:
+            raise ScenarioError(f"{p}: required field is missing")
+        else:
+            out[key] = copy.deepcopy(default)
+    return out
+
+
+REQUIRED = object()
+
+# ----------------------------------------------------------------------------- the schema
+
+FRICTION = {
+    "viscous": (_num(0.0), 0.0),
+    "coulomb": (_num(0.0), 0.0),
+    "position_amplitude": (_num(), 0.0),
+    "position_frequency": (_num(), 0.0),
+    "coulomb_velocity": (_num(0.0, 1.0), 0.01),
+}
+TRAJECTORY = {
+    "offset": (_num(), 0.0),
+    "cos": (_pairs, []),
+    "sin": (_pairs, []),
+}
+FAULT = {
+    "joint": (_int(1, 64), REQUIRED),
+    "onset": (_num(0.0), REQUIRED),
+    "expression": (_str, REQUIRED),
+}
+SIMULATION = {
+    "dt": (_num(1e-6, 1e-2), 1e-4),
+    "duration": (_num(0.0, 3600.0, lo_open=True), 20.0),
+    "control_period": (_num(1e-6, 0.1), 1e-4),
+    "record_every": (_int(1, 1_000_000), 1),
+    "integrator": (_choice("rk4"), "rk4"),
+    "q0": (_vector, None),
+    "dq0": (_vector, None),
+    "divergence_limit": (_num(0.0, lo_open=True), 100.0),
+}
+OBSERVER = {
+    "kappa1": (_num(0.0), 10.0),
+    "kappa2": (_num(0.0, lo_open=True), 30.0),
+    "sigma": (_num(0.0, lo_open=True), 0.02),
+    "eta_f": (_num(0.0), 0.02),
+    "eta_g": (_num(0.0), 0.02),
+    "eta_p": (_num(0.0), 0.01),
+    "lambda": (_num(0.0), 1.0),
+    "theta_p_max": (_num(0.0), 10.0),
+}
+CONTROLLER = {
+    "k1": (_num(0.0), 0.001),
+    "k2": (_num(0.0), 200.0),
+    "rho1": (_num(0.0, lo_open=True), 10.0),
+    "rho2": (_num(0.0), 200.0),
+    "mu": (_num(0.0), 0.01),
+    "eta_f": (_num(0.0), 0.001),
+    "eta_g": (_num(0.0), 0.001),
+    "eta_p": (_num(0.0), 500.0),
+    "boundary_layer": (_num(0.0), 0.0),
+    "p_deadzone": (_num(0.0), 0.05),
+    "theta_p_max": (_num(0.0), 20.0),
+    "g_band": (_vector, [0.2, 5.0]),
+    "compensate": (_bool, True),
+    "nominal_model": (_bool, True),
+}
+RBF_2D = {"q": (_range3, [-1.5, 1.5, 5]), "dq": (_range3, [-4.0, 4.0, 5]), "width": (_num(0.0, lo_open=True), 1.0)}
+RBF_Q = {"q": (_range3, [-1.5, 1.5, 5]), "width": (_num(0.0, lo_open=True), 1.0)}
+RBF_ABS = {"x": (_range3, [0.0, 0.1, 5]), "width": (_num(0.0, lo_open=True), 1.0)}
+TOP = {"name", "description", "robot", "trajectory", "faults", "simulation", "observer", "controller", "networks"}
+
+
+@dataclass
+class Scenario:
+    """A validated scenario: plain data, every field filled."""
+
+    name: str
+    description: str
+    robot: str
+    friction: list[dict]
+    trajectory: list[dict]
+    faults: list[dict]
+    simulation: dict
+    observer: dict
+    controller: dict
+    networks: dict
+    source: str = "<dict>"
+    programs: list = field(default_factory=list, repr=False)
+
+    @property
+    def n_joints(self) -> int:
+        return ROBOT_MODELS[self.robot]
+
+    def with_simulation(self, **changes) -> "Scenario":
+        """A copy with some [simulation] fields changed (validated again)."""
+        raw = self.to_dict()
+        raw["simulation"].update(changes)
+        return from_dict(raw, self.source)
+
+    def to_dict(self) -> dict:
+        sim = {k: v for k, v in self.simulation.items() if v is not None}
+        raw = copy.deepcopy({
+            "name": self.name, "description": self.description,
+            "robot": {"model": self.robot, "joints": [{"friction": f} for f in self.friction]},
+            "trajectory": self.trajectory, "faults": self.faults, "simulation": sim,
+            "observer": self.observer, "controller": self.controller, "networks": self.networks,
+        })
+        if not self.description:  # optional; from_dict fills "" but rejects it when given
+            del raw["description"]
+        return raw
+
+
+def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
+    """Validate a parsed scenario table; raises ScenarioError on the first problem."""
+    if not isinstance(raw, dict):
+        raise ScenarioError("scenario: expected a table")
+    unknown = sorted(set(raw) - TOP)
+    if unknown:
+        raise ScenarioError(f"{unknown[0]}: unknown top-level key (allowed: {', '.join(sorted(TOP))})")
+    name = _name("name", raw["name"]) if "name" in raw else _raise("name: required field is missing")
+    description = _str("description", raw["description"]) if "description" in raw else ""
+
+    if "robot" not in raw:
+        raise ScenarioError("robot: required table is missing ([robot] with model = ...)")
+    robot = _table("robot", raw["robot"], {
+        "model": (_choice(*ROBOT_MODELS), REQUIRED), "joints": (_list_of_tables, [])})
+    n = ROBOT_MODELS[robot["model"]]
+    joints = robot["joints"]
+    if joints and len(joints) != n:
+        raise ScenarioError(f"robot.joints: model {robot['model']!r} has {n} joints, got {len(joints)} entries")
+    friction = []
+    for i in range(n):
+        j = _table(f"robot.joints[{i}]", joints[i] if joints else {}, {"friction": (lambda p, v: v, {})})
+        friction.append(_table(f"robot.joints[{i}].friction", j["friction"], FRICTION))
+
+    if "trajectory" not in raw:
+        raise ScenarioError("trajectory: required (one [[trajectory]] table per joint)")
+    traj_raw = _list_of_tables("trajectory", raw["trajectory"])
+    if len(traj_raw) != n:
+        raise ScenarioError(f"trajectory: expected {n} [[trajectory]] tables (one per joint), got {len(traj_raw)}")
+    trajectory = [_table(f"trajectory[{i}]", t, TRAJECTORY) for i, t in enumerate(traj_raw)]
+
+    faults, programs = [], []
+    for k, f in enumerate(_list_of_tables("faults", raw.get("faults", []))):
+        f = _table(f"faults[{k}]", f, FAULT)
+        if f["joint"] > n:
+            raise ScenarioError(f"faults[{k}].joint: must be in [1, {n}], got {f['joint']}")
+        try:
+            programs.append(expr.parse(f["expression"]))
+        except expr.ExpressionError as exc:
+            raise ScenarioError(f"faults[{k}].expression: {exc}") from None
+        faults.append(f)
+
+    simulation = _table("simulation", raw.get("simulation", {}), SIMULATION)
+    for key in ("q0", "dq0"):
+        if simulation[key] is not None and len(simulation[key]) != n:
+            raise ScenarioError(f"simulation.{key}: expected {n} values, got {len(simulation[key])}")
+    ratio = simulation["control_period"] / simulation["dt"]
+    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        raise ScenarioError(f"simulation.control_period: must be a whole multiple of dt = {simulation['dt']:g}, "
+                            f"got {simulation['control_period']:g}")
+    if simulation["duration"] / simulation["dt"] > 2e8:
+        raise ScenarioError("simulation.duration: more than 2e8 steps; raise dt or shorten the run")
+
+    observer = _table("observer", raw.get("observer", {}), OBSERVER)
+    controller = _table("controller", raw.get("controller", {}), CONTROLLER)
+    band = controller["g_band"]
+    if len(band) != 2 or not 0.0 < band[0] <= 1.0 <= band[1]:
+        raise ScenarioError(f"controller.g_band: expected [low, high] with 0 < low <= 1 <= high, got {band!r}")
+    networks = _table("networks", raw.get("networks", {}), {
+        "f": (lambda p, v: _table(p, v, RBF_2D), _defaults(RBF_2D)),
+        "g": (lambda p, v: _table(p, v, RBF_Q), _defaults(RBF_Q)),
+        "p_observer": (lambda p, v: _table(p, v, RBF_ABS), _defaults(RBF_ABS)),
+        "p_controller": (lambda p, v: _table(p, v, {**RBF_ABS, "x": (_range3, [0.0, 1.0, 5])}),
+                         {"x": [0.0, 1.0, 5], "width": 1.0}),
+    })
+    return Scenario(name, description, robot["model"], friction, trajectory, faults, simulation,
+                    observer, controller, networks, source, programs)
+
+
+def _defaults(spec):
+    return {k: copy.deepcopy(d) for k, (_, d) in spec.items()}
+
+
+def _raise(msg):
+    raise ScenarioError(msg)
+
+
+def _list_of_tables(path, v):
+    if not isinstance(v, list) or not all(isinstance(x, dict) for x in v):
+        raise ScenarioError(f"{path}: expected an array of tables ([[{path}]]), got {type(v).__name__}")
+    return v
+
+
+def load(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(f"{p}: cannot read file ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{p}: not valid TOML (not UTF-8 text: {exc.reason} at byte {exc.start})") from None
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{p}: not valid TOML ({exc})") from None
+    return from_dict(raw, str(p))
+
+
+SHIPPED = ("paper_config_a", "paper_config_b")
+
+
+def shipped(name: str) -> Scenario:
+    """One of the scenario files that ship inside the package, by name."""
+    if name not in SHIPPED:
+        raise ScenarioError(f"scenario: unknown shipped scenario {name!r} (available: {', '.join(SHIPPED)})")
+    ref = resources.files("dftc") / "scenarios" / f"{name}.toml"
+    with resources.as_file(ref) as p:
+        return load(p)

@@ -1,0 +1,127 @@
+"""Assemble a scenario into a plant, faults and one JointModule row per joint, run it, return a Trace."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import layout as L
+from . import trajectory as traj_mod
+from .engine.loop import DIVERGED, N_RECORDED, run_loop
+from .faults import FaultTable
+from .joint import Networks
+from .rbf import RBFLayout
+from .robot import friction as friction_mod
+from .robot.plant import Plant, build_plant
+from .scenario import Scenario
+from .trace import SIGNALS, Trace
+
+
+@dataclass
+class Built:
+    """Everything the compiled loop needs, assembled from one scenario."""
+
+    scenario: Scenario
+    plant: Plant
+    faults: FaultTable
+    trajectory: tuple
+    networks: Networks
+    params: np.ndarray   # (n, N_PARAMS): one row per joint module
+    q0: np.ndarray
+    dq0: np.ndarray
+    n_steps: int
+    ctrl_every: int
+
+
+def networks_of(sc: Scenario) -> Networks:
+    nw = sc.networks
+    return Networks(
+        f=RBFLayout.grid([tuple(nw["f"]["q"]), tuple(nw["f"]["dq"])], nw["f"]["width"]),
+        g=RBFLayout.grid([tuple(nw["g"]["q"])], nw["g"]["width"]),
+        p_obs=RBFLayout.grid([tuple(nw["p_observer"]["x"])], nw["p_observer"]["width"]),
+        p_ctrl=RBFLayout.grid([tuple(nw["p_controller"]["x"])], nw["p_controller"]["width"]),
+    )
+
+
+def joint_params(sc: Scenario, plant: Plant) -> np.ndarray:
+    """One parameter row per joint: the scenario's (shared) gains + the module's nominal local model."""
+    ob, ct = sc.observer, sc.controller
+    rows = np.zeros((plant.n, L.N_PARAMS))
+    for i, local in enumerate(plant.local_split()):
+        p = rows[i]
+        p[L.KAPPA1], p[L.KAPPA2], p[L.SIGMA] = ob["kappa1"], ob["kappa2"], ob["sigma"]
+        p[L.ETA_FO], p[L.ETA_GO], p[L.ETA_PO], p[L.LAMBDA] = ob["eta_f"], ob["eta_g"], ob["eta_p"], ob["lambda"]
+        p[L.PO_MAX] = ob["theta_p_max"]
+        p[L.K1], p[L.K2], p[L.RHO1], p[L.RHO2], p[L.MU] = ct["k1"], ct["k2"], ct["rho1"], ct["rho2"], ct["mu"]
+        p[L.ETA_F], p[L.ETA_G], p[L.ETA_P] = ct["eta_f"], ct["eta_g"], ct["eta_p"]
+        p[L.PHI], p[L.P_DEADZONE], p[L.P_MAX] = ct["boundary_layer"], ct["p_deadzone"], ct["theta_p_max"]
+        p[L.G_LO], p[L.G_HI] = ct["g_band"]
+        p[L.COMPENSATE] = 1.0 if ct["compensate"] else 0.0
+        p[L.USE_NOMINAL] = 1.0 if ct["nominal_model"] else 0.0
+        p[L.M_NOM] = local["M"]
+        p[L.GRAV_SIN], p[L.GRAV_COS], p[L.GRAV_CONST] = local["grav_sin"], local["grav_cos"], local["grav_const"]
+        p[L.FV], p[L.FC], p[L.FP_AMP], p[L.FP_FREQ], p[L.FVC] = plant.friction[i]
+    return rows
+
+
+def build(sc: Scenario) -> Built:
+    """Scenario -> arrays for the compiled loop (no simulation yet)."""
+    plant = build_plant(sc.robot, friction_mod.table(sc.friction))
+    terms, counts, offsets = traj_mod.pack(sc.trajectory)
+    sim = sc.simulation
+    if sim["q0"] is not None:
+        q0 = np.array(sim["q0"], dtype=float)
+    else:
+        q0 = traj_mod.evaluate(terms, counts, offsets, np.array([0.0]))[0]
+    if sim["dq0"] is not None:
+        dq0 = np.array(sim["dq0"], dtype=float)
+    else:
+        dq0 = np.array([traj_mod.reference(terms, counts, offsets, i, 0.0)[1] for i in range(plant.n)])
+    ctrl_every = int(round(sim["control_period"] / sim["dt"]))
+    n_steps = int(round(sim["duration"] / sim["dt"]))
+    return Built(sc, plant, FaultTable.from_scenario(sc.faults, sc.programs), (terms, counts, offsets),
+                 networks_of(sc), joint_params(sc, plant), q0, dq0, n_steps, ctrl_every)
+
+
+def initial_states(b: Built) -> np.ndarray:
+    """Zero weights and integrals; each observer starts at its joint's measured state."""
+    js = np.zeros((b.plant.n, b.networks.state_width))
+    js[:, L.X1_HAT] = b.q0
+    js[:, L.X2_HAT] = b.dq0
+    return js
+
+
+def simulate(sc: Scenario) -> Trace:
+    """Run one scenario to the end (or to divergence) and return what it recorded."""
+    b = build(sc)
+    sim = sc.simulation
+    n = b.plant.n
+    n_samples = (b.n_steps + b.ctrl_every - 1) // b.ctrl_every
+    n_rec = (n_samples + sim["record_every"] - 1) // sim["record_every"]
+    rec_t = np.zeros(n_rec)
+    rec = np.zeros((N_RECORDED, n_rec, n))
+    args = (b.plant.compiled(), b.plant.friction, b.faults.compiled(), b.trajectory, b.params)
+    tail = (b.networks.arrays(), b.q0, b.dq0, sim["dt"])
+    # a zero-step call compiles the loop (or loads it from the disk cache) outside the timing
+    run_loop(*args, initial_states(b), *tail, 0, b.ctrl_every, 1, 1.0, np.zeros(0), np.zeros((N_RECORDED, 0, n)))
+    js = initial_states(b)
+    t0 = time.perf_counter()
+    got, steps, status, bad = run_loop(*args, js, *tail, b.n_steps, b.ctrl_every, sim["record_every"],
+                                       sim["divergence_limit"], rec_t, rec)
+    wall = time.perf_counter() - t0
+    message = ""
+    if status == DIVERGED:
+        tf = steps * sim["dt"]
+        last = got - 1
+        state = (f"q = {rec[0, last, bad]:.4g} rad, dq = {rec[2, last, bad]:.4g} rad/s at the last sample"
+                 if last >= 0 else "no sample recorded")
+        message = (f"diverged at t = {tf:.4f} s on joint {bad + 1} "
+                   f"(|q| > {sim['divergence_limit']:g} rad or |dq| > {100 * sim['divergence_limit']:g} rad/s, "
+                   f"or not finite); {state}; the trace keeps the {got} samples before it")
+    signals = {name: rec[k, :got].copy() for k, name in enumerate(SIGNALS)}
+    return Trace(scenario=sc.name, dt=sim["dt"], control_period=sim["control_period"],
+                 record_period=sim["control_period"] * sim["record_every"], duration=sim["duration"],
+                 fault_joints=[f["joint"] for f in sc.faults], fault_onsets=[f["onset"] for f in sc.faults],
+                 t=rec_t[:got].copy(), signals=signals, completed=status != DIVERGED, message=message,
+                 wall_time_s=wall, steps=int(steps))

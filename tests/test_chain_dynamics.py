@@ -1,0 +1,275 @@
+"""Serial-chain dynamics kernels against Pinocchio and structural properties."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pin = pytest.importorskip("pinocchio")
+
+from dftc.robot.chain import (  # noqa: E402
+    Chain,
+    Link,
+    coriolis_matrix,
+    forward_dynamics,
+    gravity_vector,
+    kinetic_energy,
+    mass_matrix,
+    mass_matrix_derivatives,
+    potential_energy,
+    rnea,
+    rpy_to_matrix,
+    to_pinocchio,
+    workspace_size,
+)
+from dftc.robot.closed_form import config_a_chain  # noqa: E402
+from dftc.robot.config_b import config_b_chain  # noqa: E402
+
+N_STATES = 20
+RTOL = 1e-9
+FLOOR = 1e-12
+
+
+def random_link(rng: np.random.Generator) -> Link:
+    second_moments = rng.uniform(1e-3, 5e-2, size=3)
+    principal = np.array(
+        [
+            second_moments[1] + second_moments[2],
+            second_moments[0] + second_moments[2],
+            second_moments[0] + second_moments[1],
+        ]
+    )
+    R = rpy_to_matrix(rng.uniform(-np.pi, np.pi, size=3))
+    return Link(
+        origin_xyz=rng.normal(scale=0.2, size=3),
+        origin_rpy=rng.uniform(-np.pi, np.pi, size=3),
+        axis=rng.normal(size=3),
+        mass=rng.uniform(0.5, 3.0),
+        com=rng.normal(scale=0.1, size=3),
+        inertia=R @ np.diag(principal) @ R.T,
+    )
+
+
+def random_chain(n: int, seed: int) -> Chain:
+    rng = np.random.default_rng(seed)
+    links = tuple(random_link(rng) for _ in range(n))
+    g = rng.normal(size=3)
+    g *= 9.81 / np.linalg.norm(g)
+    return Chain(links=links, gravity=g, name=f"random{n}")
+
+
+SEEDS = {"config_a": 101, "config_b": 102, "random3": 103, "random7": 104}
+
+CHAINS = {
+    "config_a": config_a_chain,
+    "config_b": config_b_chain,
+    "random3": lambda: random_chain(3, seed=3),
+    "random7": lambda: random_chain(7, seed=7),
+}
+
+
+def relerr(value, ref) -> float:
+    value = np.asarray(value)
+    ref = np.asarray(ref)
+    return float(np.linalg.norm(value - ref) / max(np.linalg.norm(ref), FLOOR))
+
+
+def states(n: int, seed: int, count: int = N_STATES):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        yield (
+            rng.uniform(-np.pi, np.pi, size=n),
+            rng.normal(scale=2.0, size=n),
+            rng.normal(scale=5.0, size=n),
+            rng.normal(scale=10.0, size=n),
+        )
+
+
+@pytest.mark.parametrize("name", sorted(CHAINS))
+def test_against_pinocchio(name):
+    chain = CHAINS[name]()
+    A = chain.arrays()
+    n = chain.n
+    model = to_pinocchio(chain)
+    data = model.createData()
+    assert model.nq == n and model.nv == n
+    work = np.zeros(workspace_size(n))
+    tau = np.empty(n)
+    M = np.empty((n, n))
+    ddq_out = np.empty(n)
+    G = np.empty(n)
+    for q, dq, ddq, u in states(n, seed=SEEDS[name]):
+        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, q, dq, ddq, tau, work)
+        assert relerr(tau, pin.rnea(model, data, q, dq, ddq)) <= RTOL
+
+        mass_matrix(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, q, M, work)
+        Mp = np.triu(pin.crba(model, data, q))
+        Mp = Mp + np.triu(Mp, 1).T
+        assert relerr(M, Mp) <= RTOL
+        assert np.array_equal(M, M.T)
+
+        forward_dynamics(
+            A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, q, dq, u, ddq_out, work
+        )
+        assert relerr(ddq_out, pin.aba(model, data, q, dq, u)) <= RTOL
+
+        gravity_vector(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, q, G, work)
+        assert relerr(G, pin.computeGeneralizedGravity(model, data, q)) <= RTOL
+
+
+@pytest.mark.parametrize("name", sorted(CHAINS))
+def test_zero_gravity_matches_pinocchio(name):
+    chain = CHAINS[name]()
+    A = chain.arrays()
+    n = chain.n
+    model = to_pinocchio(chain)
+    model.gravity = pin.Motion.Zero()
+    data = model.createData()
+    work = np.zeros(workspace_size(n))
+    tau = np.empty(n)
+    for q, dq, ddq, _ in states(n, seed=11, count=5):
+        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, np.zeros(3), q, dq, ddq, tau, work)
+        assert relerr(tau, pin.rnea(model, data, q, dq, ddq)) <= RTOL
+
+
+def _mass(A, q, work):
+    n = q.shape[0]
+    M = np.empty((n, n))
+    mass_matrix(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, q, M, work)
+    return M
+
+
+@pytest.mark.parametrize(
+    "chain_factory", [config_b_chain, lambda: random_chain(5, seed=5)], ids=["config_b", "random5"]
+)
+def test_coriolis_matrix_properties(chain_factory):
+    chain = chain_factory()
+    A = chain.arrays()
+    n = chain.n
+    work = np.zeros(workspace_size(n))
+    C = np.empty((n, n))
+    dM = np.empty((n, n, n))
+    zeros = np.zeros(n)
+    t_vel = np.empty(n)
+    t_static = np.empty(n)
+    h = 1e-6
+    for q, dq, _, _ in states(n, seed=21, count=10):
+        coriolis_matrix(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, q, dq, C, work)
+        # C dq is the velocity part of RNEA (no gravity)
+        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, np.zeros(3), q, dq, zeros, t_vel, work)
+        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, np.zeros(3), q, zeros, zeros, t_static, work)
+        assert relerr(C @ dq, t_vel - t_static) <= RTOL
+        # analytic dM/dq_k against central differences of the CRBA
+        mass_matrix_derivatives(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, q, dM, work)
+        for k in range(n):
+            e = np.zeros(n)
+            e[k] = h
+            fd = (_mass(A, q + e, work) - _mass(A, q - e, work)) / (2 * h)
+            assert np.max(np.abs(dM[:, :, k] - fd)) <= 1e-7
+        # Mdot - 2C skew-symmetric, Mdot by a central difference along dq
+        Mdot = (_mass(A, q + h * dq, work) - _mass(A, q - h * dq, work)) / (2 * h)
+        N = Mdot - 2.0 * C
+        scale = max(np.linalg.norm(Mdot), np.linalg.norm(C), 1.0)
+        assert np.max(np.abs(N + N.T)) <= 1e-7 * scale
+        # exact skew-symmetry with the analytic Mdot
+        N = np.einsum("ijk,k->ij", dM, dq) - 2.0 * C
+        assert np.max(np.abs(N + N.T)) <= 1e-12 * scale
+
+
+def rk4(f, x0, dt, steps):
+    x = x0.copy()
+    for _ in range(steps):
+        k1 = f(x)
+        k2 = f(x + 0.5 * dt * k1)
+        k3 = f(x + 0.5 * dt * k2)
+        k4 = f(x + dt * k3)
+        x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+@pytest.mark.parametrize("chain_factory", [config_a_chain, config_b_chain], ids=["config_a", "config_b"])
+def test_energy_conservation(chain_factory):
+    chain = chain_factory()
+    A = chain.arrays()
+    n = chain.n
+    work = np.zeros(workspace_size(n))
+    tau = np.zeros(n)
+    ddq = np.empty(n)
+
+    def f(x):
+        forward_dynamics(
+            A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, x[:n], x[n:], tau, ddq, work
+        )
+        return np.concatenate((x[n:], ddq))
+
+    rng = np.random.default_rng(42)
+    x0 = np.concatenate((rng.uniform(-1.0, 1.0, size=n), rng.uniform(-1.0, 1.0, size=n)))
+
+    def energy(x):
+        return kinetic_energy(A, x[:n], x[n:]) + potential_energy(A, x[:n])
+
+    T0 = kinetic_energy(A, x0[:n], x0[n:])
+    V0 = potential_energy(A, x0[:n])
+    scale = abs(T0) + abs(V0)
+    x1 = rk4(f, x0, 1e-4, 20000)
+    assert abs(energy(x1) - energy(x0)) <= 1e-8 * scale
+    assert np.linalg.norm(x1 - x0) > 1e-2  # the arm actually moved
+
+
+def test_potential_energy_gradient_is_gravity():
+    chain = config_b_chain()
+    A = chain.arrays()
+    n = chain.n
+    work = np.zeros(workspace_size(n))
+    G = np.empty(n)
+    q = np.array([0.3, -0.7, 1.1, 0.4])
+    gravity_vector(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, q, G, work)
+    h = 1e-6
+    grad = np.array(
+        [
+            (potential_energy(A, q + h * e) - potential_energy(A, q - h * e)) / (2 * h)
+            for e in np.eye(n)
+        ]
+    )
+    assert np.max(np.abs(grad - G)) <= 1e-7
+
+
+def test_workspace_size():
+    assert workspace_size(1) == 1 + 1 + 70
+    assert workspace_size(4) == 64 + 16 + 280
+
+
+def _link_kwargs(**overrides):
+    kw = dict(
+        origin_xyz=np.zeros(3),
+        origin_rpy=np.zeros(3),
+        axis=np.array([0.0, 0.0, 2.0]),
+        mass=1.0,
+        com=np.zeros(3),
+        inertia=np.diag([0.01, 0.01, 0.01]),
+    )
+    kw.update(overrides)
+    return kw
+
+
+def test_link_normalises_axis():
+    link = Link(**_link_kwargs())
+    np.testing.assert_allclose(link.axis, [0.0, 0.0, 1.0])
+
+
+@pytest.mark.parametrize(
+    "overrides, field",
+    [
+        (dict(mass=-1.0), "mass"),
+        (dict(mass=0.0), "mass"),
+        (dict(inertia=np.diag([0.01, 0.01, -0.01])), "inertia"),
+        (dict(inertia=np.diag([0.01, 0.01, 0.0])), "inertia"),
+        (dict(inertia=np.diag([0.001, 0.001, 0.01])), "inertia"),  # triangle inequality
+        (dict(inertia=np.array([[0.01, 0.001, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]])), "inertia"),
+        (dict(axis=np.zeros(3)), "axis"),
+        (dict(com=np.zeros(2)), "com"),
+    ],
+)
+def test_link_validation(overrides, field):
+    with pytest.raises(ValueError, match=rf"Link\.{field}"):
+        Link(**_link_kwargs(**overrides))

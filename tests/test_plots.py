@@ -1,0 +1,171 @@
+
+import matplotlib.image as mpimg
+import numpy as np
+import pytest
+
+from dftc import plots
+from dftc.plots import envelope, plot_run
+from dftc.trace import SIGNALS, Trace
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def make_trace(n_samples=20_000, n_joints=2, dt=1e-4, faults=((1, 1.0),), completed=True,
+               message="", duration=None):
+    t = np.arange(n_samples) * dt
+    alt = np.where(np.arange(n_samples) % 2 == 0, 1.0, -1.0)[:, None]
+    sig = {k: np.zeros((n_samples, n_joints)) for k in SIGNALS}
+    for i in range(n_joints):
+        sig["q_d"][:, i] = 0.5 * np.sin(2 * np.pi * (i + 1) * t)
+        sig["q"][:, i] = sig["q_d"][:, i] - 0.01 * np.exp(-t / 0.1)
+    for j, onset in faults:
+        sig["f_a"][:, j - 1] = np.where(t >= onset, 3.0 + np.sin(2 * np.pi * (t - onset)), 0.0)
+    sig["f_a_hat"] = sig["f_a"] + 0.8 * alt
+    sig["u"] = 5.0 * np.cos(2 * np.pi * t)[:, None] + sig["f_a"] + 2.0 * alt   # chattering torque
+    return Trace(scenario="synthetic_2dof", dt=dt, control_period=dt, record_period=dt,
+                 duration=n_samples * dt if duration is None else duration,
+                 fault_joints=[j for j, _ in faults], fault_onsets=[o for _, o in faults],
+                 t=t, signals=sig, completed=completed, message=message, wall_time_s=0.0,
+                 steps=n_samples)
+
+
+# --------------------------------------------------------------------------- envelope
+
+def test_envelope_alternating_plus_ramp_is_exact():
+    # x[i] = i + (-1)^i; bins of 10 samples: bin b spans i = 10b .. 10b+9, so
+    # min = 10b (at i = 10b+1), max = 10b+9 (at i = 10b+8), mean = 10b+4.5
+    n, k = 1000, 10
+    i = np.arange(n)
+    x = i + np.where(i % 2 == 0, 1.0, -1.0)
+    t = i * 1e-3
+    t_c, lo, hi, mean = envelope(t, x, max_points=n // k)
+    b = np.arange(n // k)
+    assert t_c.shape == lo.shape == hi.shape == mean.shape == (n // k,)
+    np.testing.assert_array_equal(lo, 10.0 * b)
+    np.testing.assert_array_equal(hi, 10.0 * b + 9)
+    np.testing.assert_allclose(mean, 10.0 * b + 4.5, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(t_c, (10.0 * b + 4.5) * 1e-3, rtol=0, atol=1e-12)
+
+
+def test_envelope_uneven_last_bin():
+    x = np.arange(10.0)
+    t_c, lo, hi, mean = envelope(x, x, max_points=3)   # bins of 4: [0..3] [4..7] [8, 9]
+    np.testing.assert_array_equal(lo, [0, 4, 8])
+    np.testing.assert_array_equal(hi, [3, 7, 9])
+    np.testing.assert_allclose(mean, [1.5, 5.5, 8.5])
+    np.testing.assert_allclose(t_c, [1.5, 5.5, 8.5])
+
+
+def test_envelope_bins_are_even_so_alternation_cancels():
+    # 3000 samples into <= 1000 bins would be 3 per bin; it is rounded up to 4, so the
+    # bin mean of a +-1 alternation around 5 is exactly 5 while lo/hi keep the amplitude
+    n = 3000
+    x = 5.0 + np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
+    t_c, lo, hi, mean = envelope(np.arange(n) * 1e-4, x, max_points=1000)
+    assert t_c.size == n // 4
+    np.testing.assert_array_equal(mean, 5.0)
+    np.testing.assert_array_equal(lo, 4.0)
+    np.testing.assert_array_equal(hi, 6.0)
+
+
+@pytest.mark.parametrize("n", [1, 7, 3999, 4000, 4001, 8001, 200_000, 200_001])
+@pytest.mark.parametrize("max_points", [1, 3, 4000])
+def test_envelope_never_more_than_max_points(n, max_points):
+    t = np.arange(n) * 1e-4
+    x = np.sin(t)
+    t_c, lo, hi, mean = envelope(t, x, max_points=max_points)
+    assert 1 <= t_c.size <= max_points
+    assert lo.shape == hi.shape == mean.shape == t_c.shape
+    assert np.all(lo <= mean + 1e-15) and np.all(mean <= hi + 1e-15)
+    assert lo.min() == x.min() and hi.max() == x.max()
+
+
+def test_envelope_short_signal_is_identity_and_2d():
+    t = np.linspace(0, 1, 50)
+    x = np.stack([np.sin(t), np.cos(t)], axis=1)
+    t_c, lo, hi, mean = envelope(t, x, max_points=100)
+    np.testing.assert_array_equal(t_c, t)
+    for a in (lo, hi, mean):
+        np.testing.assert_array_equal(a, x)
+
+
+def test_envelope_ignores_non_finite_and_handles_empty():
+    x = np.array([1.0, np.nan, 3.0, np.inf, np.nan, np.nan])
+    _, lo, hi, mean = envelope(np.arange(6.0), x, max_points=3)
+    np.testing.assert_array_equal(lo[:2], [1.0, 3.0])
+    np.testing.assert_array_equal(hi[:2], [1.0, 3.0])
+    np.testing.assert_array_equal(mean[:2], [1.0, 3.0])
+    assert np.isnan(lo[2]) and np.isnan(hi[2]) and np.isnan(mean[2])
+    t_c, lo, hi, mean = envelope(np.empty(0), np.empty(0))
+    assert t_c.size == lo.size == hi.size == mean.size == 0
+
+
+def test_minmax_line_keeps_extremes_in_time_order():
+    n = 20_000
+    t = np.arange(n) * 1e-4
+    x = np.sin(2 * np.pi * t) + np.where(np.arange(n) % 2 == 0, 0.1, -0.1)
+    tt, xx = plots._minmax_line(t, x, max_points=1000)
+    assert tt.size <= 2 * 1000
+    assert np.all(np.diff(tt) >= 0)
+    assert xx.max() == x.max() and xx.min() == x.min()
+
+
+def test_bin_label_from_data():
+    assert plots._bin_label(make_trace(n_samples=200_000)) == "5 ms"
+    # 20,000 samples into <= 4000 bins: 5 per bin, rounded up to 6
+    assert plots._bin_label(make_trace(n_samples=20_000)) == "600 \u00b5s"
+
+
+# --------------------------------------------------------------------------- figures
+
+def check_pngs(paths, out_dir):
+    assert [p.name for p in paths] == ["fault_estimate.png", "tracking.png", "errors_torque.png"]
+    for p in paths:
+        assert p.parent == out_dir and p.is_file() and p.stat().st_size > 10_000
+        with open(p, "rb") as fh:
+            assert fh.read(8) == PNG_SIGNATURE
+        img = mpimg.imread(p)
+        h, w = img.shape[:2]
+        assert w == round(plots.WIDTH_IN * plots.DPI)       # 10 in at 110 dpi
+        assert 300 <= h <= 2500 and img.shape[2] in (3, 4)
+        assert img[..., :3].std() > 0.05                    # not a blank canvas
+
+
+def test_plot_run_writes_three_pngs(tmp_path):
+    import matplotlib.pyplot as plt
+    before = len(plt.get_fignums())
+    tr = make_trace()
+    out = tmp_path / "figs"
+    paths = plot_run(tr, out)
+    check_pngs(paths, out)
+    assert len(plt.get_fignums()) == before                  # every figure closed
+    h_fault = mpimg.imread(paths[0]).shape[0]                # 1 faulty joint -> 1 row
+    h_track = mpimg.imread(paths[1]).shape[0]                # 2 joints -> 2 rows
+    assert h_track > h_fault
+
+
+def test_plot_run_without_faults(tmp_path):
+    tr = make_trace(faults=())
+    paths = plot_run(tr, tmp_path)
+    check_pngs(paths, tmp_path)
+    # every joint's false estimate is shown: as many rows as the tracking figure
+    assert mpimg.imread(paths[0]).shape[0] == mpimg.imread(paths[1]).shape[0]
+
+
+def test_plot_run_incomplete_trace(tmp_path):
+    tr = make_trace(n_samples=12_000, duration=2.0, faults=((2, 0.5), (1, 0.8)), completed=False,
+                    message="diverged at t = 1.2000 s on joint 2 (|q| > 50 rad); " * 3)
+    check_pngs(plot_run(tr, tmp_path), tmp_path)
+
+
+def test_plot_run_empty_incomplete_trace(tmp_path):
+    tr = make_trace(n_samples=0, duration=1.0, completed=False, message="no sample recorded")
+    paths = plot_run(tr, tmp_path)
+    for p in paths:
+        with open(p, "rb") as fh:
+            assert fh.read(8) == PNG_SIGNATURE
+
+
+def test_plot_run_on_long_trace(tmp_path):
+    tr = make_trace(n_samples=200_000, n_joints=4, faults=((1, 8.0), (3, 12.0)))
+    check_pngs(plot_run(tr, tmp_path), tmp_path)
