@@ -114,20 +114,19 @@ def write_report(res, path: str | Path, image_prefix: str = "") -> str:
     # step check
     if res.step:
         L += ["## The results do not hinge on the step", "",
-              "Each configuration rerun with the plant step halved (controller sample period unchanged); "
-              "the largest relative change of any reported metric. For scale, the last two columns rerun "
-              "the same step with every initial angle moved by 1e-9 rad: the change of the same metric, "
-              "and the largest change of any metric. Under the printed hard-switching gains the closed "
-              "loop is sensitive to its initial state (its chattering pattern is not repeatable), which "
-              "bounds how repeatable a metric can be under any change.", "",
-              "| scenario | dt → dt/2 [s] | worst metric | joint | at dt | at dt/2 | relative change | < 5 % "
-              "| same metric, q0 + 1e-9 | any metric, q0 + 1e-9 |",
+              "Each configuration rerun with the plant step halved and quartered (controller sample period "
+              "unchanged). The table names the metric that changed most when halving. For scale, the run is "
+              "also repeated at its own step with every initial angle moved by ±1e-9 rad: under the printed "
+              "hard-switching gains the closed loop is sensitive to its initial state (its chattering pattern "
+              "is not repeatable), and that spread bounds how repeatable a metric can be.", "",
+              "| scenario | worst metric at dt/2 | joint | at dt | at dt/2 | change at dt/2 | < 5 % | change at dt/4 "
+              "| spread of that metric, q0 ± 1e-9 | largest spread of any metric |",
               "|---|---|---|---|---|---|---|---|---|---|"]
         for n, s in res.step.items():
-            w, pw, ps = s["worst"], s["perturbed_worst"], s["perturbed_same_metric"]
-            L.append(f"| {n} | {s['dt']:g} → {s['dt_half']:g} | {w['metric']} | {w['joint']} | {w['base']:.4g} | "
-                     f"{w['other']:.4g} | {w['relative_change']:.2%} | {s['passed']} | {ps['relative_change']:.2%} | "
-                     f"{pw['relative_change']:.2%} ({pw['metric']}, joint {pw['joint']}) |")
+            w, q4, ls = s["worst"], s["quartered_same_metric"], s["largest_spread"]
+            L.append(f"| {n} | {w['metric']} | {w['joint']} | {w['base']:.4g} | {w['other']:.4g} | "
+                     f"{w['relative_change']:.2%} | {s['passed']} | {q4['relative_change']:.2%} | "
+                     f"{s['spread_of_worst']:.2%} | {ls['relative_change']:.2%} ({ls['metric']}, joint {ls['joint']}) |")
         L.append("")
     L += ["## Torques and errors", ""]
     for n in names:

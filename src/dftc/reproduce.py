@@ -37,26 +37,36 @@ def _changes(base: dict, other: dict) -> list[dict]:
 
 
 def step_check(sc: Scenario, perturbation: float = 1e-9) -> dict:
-    """Rerun with the plant step halved (controller period unchanged); relative change of every metric.
+    """Rerun with the plant step halved and quartered (controller period unchanged).
 
-    For scale, the same scenario is also rerun at the same step with every initial joint angle
-    moved by ``perturbation`` rad: under hard switching the closed loop is sensitive to its
-    initial state, and that rerun shows how much of a metric's change is this sensitivity.
+    Reports the relative change of every metric. For scale, the scenario is also rerun at its
+    own step with every initial joint angle moved by +-``perturbation`` rad: under the printed
+    hard-switching gains the closed loop is sensitive to its initial state, and the spread of
+    those reruns shows how repeatable each metric can be at all.
     """
+    dt = sc.simulation["dt"]
     base = _clean(run_metrics(simulate(sc)))
-    half = _clean(run_metrics(simulate(sc.with_simulation(dt=sc.simulation["dt"] / 2))))
-    q0 = build(sc).q0 + perturbation
-    nudged = _clean(run_metrics(simulate(sc.with_simulation(q0=[float(v) for v in q0]))))
-    rows = _changes(base, half)
-    worst = max(rows, key=lambda r: r["relative_change"])
-    nudge_rows = _changes(base, nudged)
-    worst_nudge = max(nudge_rows, key=lambda r: r["relative_change"])
-    same = next(r for r in nudge_rows if r["joint"] == worst["joint"] and r["metric"] == worst["metric"])
-    return {"scenario": sc.name, "dt": sc.simulation["dt"], "dt_half": sc.simulation["dt"] / 2,
-            "control_period": sc.simulation["control_period"], "rows": rows, "worst": worst,
-            "passed": worst["relative_change"] < STEP_TOLERANCE,
-            "perturbation_rad": perturbation, "perturbed_rows": nudge_rows, "perturbed_worst": worst_nudge,
-            "perturbed_same_metric": same}
+    steps = {}
+    for div in (2, 4):
+        other = _clean(run_metrics(simulate(sc.with_simulation(dt=dt / div))))
+        rows = _changes(base, other)
+        steps[div] = {"dt": dt / div, "rows": rows, "worst": max(rows, key=lambda r: r["relative_change"])}
+    q0 = build(sc).q0
+    spread: dict[tuple, float] = {}
+    for sign in (1.0, -1.0):
+        nudged = _clean(run_metrics(simulate(sc.with_simulation(q0=[float(v + sign * perturbation) for v in q0]))))
+        for r in _changes(base, nudged):
+            key = (r["joint"], r["metric"])
+            spread[key] = max(spread.get(key, 0.0), r["relative_change"])
+    w = steps[2]["worst"]
+    return {"scenario": sc.name, "dt": dt, "control_period": sc.simulation["control_period"],
+            "halved": steps[2], "quartered": steps[4], "worst": w,
+            "passed": w["relative_change"] < STEP_TOLERANCE, "perturbation_rad": perturbation,
+            "spread_of_worst": spread[(w["joint"], w["metric"])],
+            "quartered_same_metric": next(r for r in steps[4]["rows"]
+                                          if (r["joint"], r["metric"]) == (w["joint"], w["metric"])),
+            "largest_spread": max(({"joint": k[0], "metric": k[1], "relative_change": v} for k, v in spread.items()),
+                                  key=lambda r: r["relative_change"])}
 
 
 @dataclass
