@@ -24,6 +24,7 @@ from dftc.robot.chain import (  # noqa: E402
 )
 from dftc.robot.closed_form import config_a_chain  # noqa: E402
 from dftc.robot.config_b import config_b_chain  # noqa: E402
+from helpers import rk4
 
 N_STATES = 20
 RTOL = 1e-9
@@ -175,16 +176,6 @@ def test_coriolis_matrix_properties(chain_factory):
         N = np.einsum("ijk,k->ij", dM, dq) - 2.0 * C
         assert np.max(np.abs(N + N.T)) <= 1e-12 * scale
 
-
-def rk4(f, x0, dt, steps):
-    x = x0.copy()
-    for _ in range(steps):
-        k1 = f(x)
-        k2 = f(x + 0.5 * dt * k1)
-        k3 = f(x + 0.5 * dt * k2)
-        k4 = f(x + dt * k3)
-        x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return x
 
 
 @pytest.mark.parametrize("chain_factory", [config_a_chain, config_b_chain], ids=["config_a", "config_b"])

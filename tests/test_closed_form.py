@@ -25,6 +25,7 @@ from dftc.robot.closed_form import (
     two_link_M,
     two_link_potential_energy,
 )
+from helpers import rk4
 
 
 def random_states(count: int, seed: int):
@@ -141,16 +142,6 @@ def test_mdot_minus_2c_skew():
         N = (Mp - Mm) / (2.0 * hstep) - 2.0 * C
         np.testing.assert_allclose(N + N.T, 0.0, atol=1e-8)
 
-
-def rk4(f, x0, dt, steps):
-    x = x0.copy()
-    for _ in range(steps):
-        k1 = f(x)
-        k2 = f(x + 0.5 * dt * k1)
-        k3 = f(x + 0.5 * dt * k2)
-        k4 = f(x + dt * k3)
-        x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return x
 
 
 @pytest.mark.parametrize("x0", [[0.4, -0.8, 1.0, -0.5], [2.5, 1.0, 0.0, 0.0]])
