@@ -1,0 +1,74 @@
+"""The compiled loop against a plain-Python loop built from the public pieces.
+
+The reference drives one JointModule per joint with that joint's own signals only, integrates
+the closed-form plant with its own RK4, and evaluates the fault with the expression's pure-Python
+evaluator, so it checks the loop's orchestration: sampling, zero-order hold, RK4 stages, fault
+timing and recording.
+"""
+import numpy as np
+
+from dftc import scenario, sim
+from dftc.joint import JointModule
+from dftc.robot.closed_form import config_a_params, two_link_forward_dynamics
+from dftc.robot.friction import friction_eq63
+from dftc.trajectory import reference
+
+
+def _python_loop(sc, n_steps):
+    b = sim.build(sc)
+    terms, counts, offsets = b.trajectory
+    dt = sc.simulation["dt"]
+    Ts = sc.simulation["control_period"]
+    modules = [JointModule(b.params[i], b.networks, Ts) for i in range(2)]
+    q, dq = b.q0.copy(), b.dq0.copy()
+    for i, m in enumerate(modules):
+        m.reset(q[i], dq[i])
+    p = config_a_params()
+    fault, prog = sc.faults[0], sc.programs[0]
+
+    def accel(t, q, dq, u):
+        tau = u.copy()
+        j = fault["joint"] - 1
+        if t >= fault["onset"]:
+            tau[j] += prog.evaluate(q[j], dq[j], t, t - fault["onset"])
+        for i in range(2):
+            tau[i] -= friction_eq63(*b.plant.friction[i], q[i], dq[i])
+        out = np.zeros(2)
+        two_link_forward_dynamics(p, q, dq, tau, out)
+        return out
+
+    qs, us = [], []
+    u = np.zeros(2)
+    for k in range(n_steps):
+        t = k * dt
+        if k % b.ctrl_every == 0:
+            for i, m in enumerate(modules):
+                qd, dqd, ddqd = reference(terms, counts, offsets, i, t)
+                u[i] = m.step(q[i], dq[i], qd, dqd, ddqd)      # joint i's own signals only
+            qs.append(q.copy())
+            us.append(u.copy())
+        a1 = accel(t, q, dq, u)
+        v1 = dq
+        a2 = accel(t + 0.5 * dt, q + 0.5 * dt * v1, dq + 0.5 * dt * a1, u)
+        v2 = dq + 0.5 * dt * a1
+        a3 = accel(t + 0.5 * dt, q + 0.5 * dt * v2, dq + 0.5 * dt * a2, u)
+        v3 = dq + 0.5 * dt * a2
+        a4 = accel(t + dt, q + dt * v3, dq + dt * a3, u)
+        v4 = dq + dt * a3
+        q = q + dt / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4)
+        dq = dq + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return np.array(qs), np.array(us)
+
+
+def test_compiled_loop_matches_a_python_loop_of_joint_modules():
+    raw = scenario.shipped("paper_config_a").to_dict()
+    raw["faults"][0]["onset"] = 0.02
+    raw["simulation"].update(duration=0.06, control_period=2e-4)   # 2 plant steps per sample
+    sc = scenario.from_dict(raw)
+    tr = sim.simulate(sc)
+    n = int(round(0.06 / 1e-4))
+    q_ref, u_ref = _python_loop(sc, n)
+    assert q_ref.shape == tr.q.shape
+    assert np.any(tr.f_a[:, 0] == 8.0) and np.any(tr.f_a[:, 0] == 0.0)
+    np.testing.assert_allclose(tr.q, q_ref, rtol=0, atol=1e-12)   # bit-identical here
+    np.testing.assert_allclose(tr.u, u_ref, rtol=1e-12, atol=1e-9)
