@@ -31,3 +31,7 @@ docs: $(VENV)/.installed
 
 clean:
 	rm -rf $(OUT) .pytest_cache
+
+# engine benchmarks -> benchmarks/results.json, benchmarks/RESULTS.md
+bench: $(VENV)/.installed
+	$(BIN)/python benchmarks/bench_engine.py
