@@ -38,18 +38,18 @@ def test_fault_is_the_scenario_expression_on_its_joint_only(run):
     assert np.all(tr.f_a[:, others] == 0.0)
 
 
-def test_estimate_follows_the_fault_on_average(run):
-    """The local estimate is noisy (coupling) but its post-onset mean tracks the fault's mean.
+def test_estimate_follows_the_fault_with_unit_gain(run):
+    """The local estimate is noisy (coupling), but regressed on the true fault its gain is ~1.
 
-    Bounds are the measured values with a margin (see docs/REPRODUCTION.md), so a sign error in
-    Eq (26) or a lost compensation shows up.
+    Measured: 1.001 (A) and 1.06 (B). A sign error in Eq (26) gives about -1, an estimate that
+    loses the fault to delta-hat (Eq 24 without D5) or misses the compensation drifts from 1.
     """
     sc, tr = run
     j = sc.faults[0]["joint"] - 1
     post = tr.t >= sc.faults[0]["onset"] + 1.0
-    mean_err = abs(np.mean(tr.f_a_hat[post, j] - tr.f_a[post, j]))
-    peak = np.max(np.abs(tr.f_a[post, j]))
-    assert mean_err < 0.25 * peak
+    f, fh = tr.f_a[post, j], tr.f_a_hat[post, j]
+    gain = (fh @ f) / (f @ f)
+    assert 0.9 < gain < 1.15
 
 
 def test_metrics_file_agrees_with_the_trace_file(run, tmp_path):

@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
-from .local_model import clip_g, f_nominal, g_nominal
+from .local_model import clip_g, f_nominal, g_nominal, g_step_allowed
 from .rbf import dot, rbf_eval
 
 
@@ -67,8 +67,7 @@ def controller_step(p, x, q, dq, qd, dqd, ddqd, fa_hat, sig_f, sig_g, cpc, bpc, 
     for k in range(kf):
         x[thf + k] += ef * sig_f[k]
     step = -Ts * p[L.ETA_G] * s_v * x[L.UC]   # s_iv now answers the last sample's u_ic
-    gn = g_nominal(p)
-    if not ((g_raw <= p[L.G_LO] * gn and step < 0.0) or (g_raw >= p[L.G_HI] * gn and step > 0.0)):
+    if g_step_allowed(p, g_raw, step):
         for k in range(kg):
             x[thg + k] += step * sig_g[k]
     excess = abs(s_v) - p[L.P_DEADZONE]

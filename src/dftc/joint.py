@@ -36,10 +36,10 @@ def joint_step(p, x, q, dq, qd, dqd, ddqd, cf, bf, cg, bg, cpo, bpo, cpc, bpc, s
     sig_pc = scratch[kf + kg + kpo:kf + kg + kpo + kpc]
     rbf_eval(cf, bf, q, dq, sig_f)
     rbf_eval(cg, bg, q, 0.0, sig_g)
-    fa_hat, v2s, g_hat_o, e2 = observer_estimate(p, x, q, dq, sig_g, kg, thgo)
+    fa_hat, v2s, g_hat_o, g_raw_o, e2 = observer_estimate(p, x, q, dq, sig_g, kg, thgo)
     u = controller_step(p, x, q, dq, qd, dqd, ddqd, fa_hat, sig_f, sig_g, cpc, bpc, sig_pc,
                         kf, kg, kpc, thf, thg, thp, Ts)
-    observer_propagate(p, x, q, dq, u, v2s, g_hat_o, e2, sig_f, sig_g, cpo, bpo, sig_po,
+    observer_propagate(p, x, q, dq, u, v2s, g_hat_o, g_raw_o, e2, sig_f, sig_g, cpo, bpo, sig_po,
                        kf, kg, kpo, thfo, thgo, thpo, Ts)
     x[L.U] = u
     x[L.FA_HAT] = fa_hat

@@ -45,3 +45,13 @@ def clip_g(p, g):
     if g > hi:
         return hi
     return g
+
+
+@njit(cache=True)
+def g_step_allowed(p, g_raw, step):
+    """Projection of an adaptation step on g-hat (Eqs 22, 54): refuse a step that pushes it further out of its band.
+
+    ``step`` multiplies non-negative basis functions, so its sign is the sign of the change of g-hat.
+    """
+    gn = g_nominal(p)
+    return not ((g_raw <= p[L.G_LO] * gn and step < 0.0) or (g_raw >= p[L.G_HI] * gn and step > 0.0))

@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
-from .local_model import clip_g, f_nominal, g_nominal
+from .local_model import clip_g, f_nominal, g_nominal, g_step_allowed
 from .rbf import dot, rbf_eval
 
 
@@ -38,16 +38,17 @@ def observer_estimate(p, x, q, dq, sig_g, kg, thgo):
     delta-hat_i integrates e_i2 (Eq 24) and so takes over, in time, the constant part of the
     injection that Eq (26) reads; the estimate therefore counts both (docs/derivation.md, D5).
 
-    Returns (f_hat_ia, v_i2sigma, g_hat_io, e_i2); reads the state row ``x`` only.
+    Returns (f_hat_ia, v_i2sigma, g_hat_io, g_hat_io before projection, e_i2); reads ``x`` only.
     """
     e2 = dq - x[L.X2_HAT]
     v2s = p[L.KAPPA2] * e2 / (abs(e2) + p[L.SIGMA])
-    g_hat = clip_g(p, g_nominal(p) + dot(x[thgo:thgo + kg], sig_g, kg))
-    return (v2s + x[L.DELTA_HAT]) / g_hat, v2s, g_hat, e2
+    g_raw = g_nominal(p) + dot(x[thgo:thgo + kg], sig_g, kg)
+    g_hat = clip_g(p, g_raw)
+    return (v2s + x[L.DELTA_HAT]) / g_hat, v2s, g_hat, g_raw, e2
 
 
 @njit(cache=True)
-def observer_propagate(p, x, q, dq, u, v2s, g_hat, e2, sig_f, sig_g, cpo, bpo, sig_po,
+def observer_propagate(p, x, q, dq, u, v2s, g_hat, g_raw, e2, sig_f, sig_g, cpo, bpo, sig_po,
                        kf, kg, kpo, thfo, thgo, thpo, Ts):
     """Advance the observer state by one sample period Ts (forward Euler), Eqs (8), (9), (17), (21)-(24)."""
     e1 = q - x[L.X1_HAT]
@@ -62,10 +63,8 @@ def observer_propagate(p, x, q, dq, u, v2s, g_hat, e2, sig_f, sig_g, cpo, bpo, s
         x[thfo + k] += ef * sig_f[k]
     # Eq (22), same derivation, with projection of g-hat_io. Sampled: e_i2 of this sample
     # is the response to the torque held over the last period, so that torque is the regressor.
-    g_raw = g_nominal(p) + dot(x[thgo:thgo + kg], sig_g, kg)
     step = Ts * p[L.ETA_GO] * e2 * x[L.U]
-    gn = g_nominal(p)
-    if not ((g_raw <= p[L.G_LO] * gn and step < 0.0) or (g_raw >= p[L.G_HI] * gn and step > 0.0)):
+    if g_step_allowed(p, g_raw, step):
         for k in range(kg):
             x[thgo + k] += step * sig_g[k]
     # Eq (23): theta_ipo' = +eta |e_i2| sigma, projected onto [0, PO_MAX]

@@ -9,14 +9,14 @@ from .metrics import run_metrics
 from .trace import Trace
 
 
-def _clean(x):
+def json_safe(x):
     """JSON has no NaN: write null instead."""
     if isinstance(x, float) and not math.isfinite(x):
         return None
     if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
+        return {k: json_safe(v) for k, v in x.items()}
     if isinstance(x, list):
-        return [_clean(v) for v in x]
+        return [json_safe(v) for v in x]
     return x
 
 
@@ -24,7 +24,7 @@ def write_run(trace: Trace, out_dir: str | Path, figures: bool = True) -> dict:
     """Write DIR/<scenario>/{metrics.json, trace.npz, *.png}; returns the metrics."""
     d = Path(out_dir) / trace.scenario
     d.mkdir(parents=True, exist_ok=True)
-    m = _clean(run_metrics(trace))
+    m = json_safe(run_metrics(trace))
     (d / "metrics.json").write_text(json.dumps(m, indent=2) + "\n", encoding="utf-8")
     trace.save(d / "trace.npz")
     if figures:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .metrics import run_metrics
-from .outputs import _clean, write_run
+from .outputs import json_safe, write_run
 from .report import write_report
 from .scenario import SHIPPED, Scenario, from_dict, shipped
 from .sim import build, simulate
@@ -45,16 +45,16 @@ def step_check(sc: Scenario, perturbation: float = 1e-9) -> dict:
     those reruns shows how repeatable each metric can be at all.
     """
     dt = sc.simulation["dt"]
-    base = _clean(run_metrics(simulate(sc)))
+    base = json_safe(run_metrics(simulate(sc)))
     steps = {}
     for div in (2, 4):
-        other = _clean(run_metrics(simulate(sc.with_simulation(dt=dt / div))))
+        other = json_safe(run_metrics(simulate(sc.with_simulation(dt=dt / div))))
         rows = _changes(base, other)
         steps[div] = {"dt": dt / div, "rows": rows, "worst": max(rows, key=lambda r: r["relative_change"])}
     q0 = build(sc).q0
     spread: dict[tuple, float] = {}
     for sign in (1.0, -1.0):
-        nudged = _clean(run_metrics(simulate(sc.with_simulation(q0=[float(v + sign * perturbation) for v in q0]))))
+        nudged = json_safe(run_metrics(simulate(sc.with_simulation(q0=[float(v + sign * perturbation) for v in q0]))))
         for r in _changes(base, nudged):
             key = (r["joint"], r["metric"])
             spread[key] = max(spread.get(key, 0.0), r["relative_change"])

@@ -13,7 +13,7 @@ from .faults import FaultTable
 from .joint import Networks
 from .rbf import RBFLayout
 from .robot import friction as friction_mod
-from .robot.plant import Plant, build_plant
+from .robot.plant import Plant, build_plant, local_array
 from .scenario import Scenario
 from .trace import SIGNALS, Trace
 
@@ -27,6 +27,7 @@ class Built:
     faults: FaultTable
     trajectory: tuple
     networks: Networks
+    local: list[dict]    # the plant's local split of Eq (2), one entry per joint
     params: np.ndarray   # (n, N_PARAMS): one row per joint module
     q0: np.ndarray
     dq0: np.ndarray
@@ -44,11 +45,15 @@ def networks_of(sc: Scenario) -> Networks:
     )
 
 
-def joint_params(sc: Scenario, plant: Plant) -> np.ndarray:
-    """One parameter row per joint: the scenario's (shared) gains + the module's nominal local model."""
+def joint_params(sc: Scenario, plant: Plant, split: list[dict]) -> np.ndarray:
+    """One parameter row per joint: the scenario's (shared) gains + the module's nominal local model.
+
+    The nominal model is the plant's own local split (``split``) and friction: the modules know
+    their assembled arm exactly, so every estimate error is coupling, not model mismatch.
+    """
     ob, ct = sc.observer, sc.controller
     rows = np.zeros((plant.n, L.N_PARAMS))
-    for i, local in enumerate(plant.local_split()):
+    for i, local in enumerate(split):
         p = rows[i]
         p[L.KAPPA1], p[L.KAPPA2], p[L.SIGMA] = ob["kappa1"], ob["kappa2"], ob["sigma"]
         p[L.ETA_FO], p[L.ETA_GO], p[L.ETA_PO], p[L.LAMBDA] = ob["eta_f"], ob["eta_g"], ob["eta_p"], ob["lambda"]
@@ -70,18 +75,14 @@ def build(sc: Scenario) -> Built:
     plant = build_plant(sc.robot, friction_mod.table(sc.friction))
     terms, counts, offsets = traj_mod.pack(sc.trajectory)
     sim = sc.simulation
-    if sim["q0"] is not None:
-        q0 = np.array(sim["q0"], dtype=float)
-    else:
-        q0 = traj_mod.evaluate(terms, counts, offsets, np.array([0.0]))[0]
-    if sim["dq0"] is not None:
-        dq0 = np.array(sim["dq0"], dtype=float)
-    else:
-        dq0 = np.array([traj_mod.reference(terms, counts, offsets, i, 0.0)[1] for i in range(plant.n)])
+    start = np.array([traj_mod.reference(terms, counts, offsets, i, 0.0)[:2] for i in range(plant.n)])
+    q0 = np.array(sim["q0"], dtype=float) if sim["q0"] is not None else start[:, 0]
+    dq0 = np.array(sim["dq0"], dtype=float) if sim["dq0"] is not None else start[:, 1]
     ctrl_every = int(round(sim["control_period"] / sim["dt"]))
     n_steps = int(round(sim["duration"] / sim["dt"]))
+    split = plant.local_split()
     return Built(sc, plant, FaultTable.from_scenario(sc.faults, sc.programs), (terms, counts, offsets),
-                 networks_of(sc), joint_params(sc, plant), q0, dq0, n_steps, ctrl_every)
+                 networks_of(sc), split, joint_params(sc, plant, split), q0, dq0, n_steps, ctrl_every)
 
 
 def initial_states(b: Built) -> np.ndarray:
@@ -101,7 +102,8 @@ def simulate(sc: Scenario) -> Trace:
     n_rec = (n_samples + sim["record_every"] - 1) // sim["record_every"]
     rec_t = np.zeros(n_rec)
     rec = np.zeros((N_RECORDED, n_rec, n))
-    args = (b.plant.compiled(), b.plant.friction, b.faults.compiled(), b.trajectory, b.params)
+    args = (b.plant.compiled(), b.plant.workspace(), b.plant.friction, local_array(b.local),
+            b.faults.compiled(), b.trajectory, b.params)
     tail = (b.networks.arrays(), b.q0, b.dq0, sim["dt"])
     # a zero-step call compiles the loop (or loads it from the disk cache) outside the timing
     run_loop(*args, initial_states(b), *tail, 0, b.ctrl_every, 1, 1.0, np.zeros(0), np.zeros((N_RECORDED, 0, n)))

@@ -1,7 +1,7 @@
 """Trace: what one run recorded, as arrays, plus how it ended."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +32,6 @@ class Trace:
     message: str = ""
     wall_time_s: float = 0.0
     steps: int = 0
-    extra: dict = field(default_factory=dict)
 
     def __getattr__(self, name):
         sig = self.__dict__.get("signals")

@@ -42,13 +42,3 @@ def reference(terms, counts, offsets, i, t):
         ddq -= a * w * w * s
     return q, dq, ddq
 
-
-def evaluate(terms, counts, offsets, t: np.ndarray) -> np.ndarray:
-    """q_d for every joint at the times t, shape (len(t), n) (plain numpy)."""
-    t = np.asarray(t, dtype=float)
-    out = np.tile(offsets, (t.size, 1))
-    for i in range(terms.shape[0]):
-        for k in range(counts[i]):
-            a, w, ph = terms[i, k]
-            out[:, i] += a * np.sin(w * t + ph)
-    return out

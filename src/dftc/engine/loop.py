@@ -13,7 +13,6 @@ from numba import njit
 from .. import layout as L
 from ..faults import add_fault_torques
 from ..joint import joint_step
-from ..local_model import gravity as local_gravity
 from ..robot.friction import COULOMB, COULOMB_VEL, POS_AMP, POS_FREQ, VISCOUS, friction_eq63
 from ..robot.plant import accelerations
 from ..trajectory import reference
@@ -34,48 +33,51 @@ def _derivative(plant, work, friction, faults, t, q, dq, u, tau, ddq):
 
 
 @njit(cache=True)
-def run_loop(plant, friction, faults, traj, jp, js, networks, q0, dq0,
+def run_loop(plant, work, friction, local, faults, traj, jp, js, networks, q0, dq0,
              dt, n_steps, ctrl_every, rec_every, div_limit, rec_t, rec):
     """Run n_steps plant steps of size dt; returns (n_recorded, steps_done, status, bad_joint).
 
-    ``plant`` and ``faults`` are the tuples of Plant.compiled() / FaultTable.compiled();
-    ``traj`` = (terms, counts, offsets); ``networks`` = the RBF layouts of every joint module;
-    ``jp``, ``js`` the parameter and state rows (one per joint); ``rec`` (14, N, n) is filled.
+    ``plant`` and ``faults`` are the tuples of Plant.compiled() / FaultTable.compiled(), ``work``
+    Plant.workspace(); ``local`` (n, 4) the plant's local split of Eq (2) (M_i, and G_i(q_i) =
+    a sin q_i + b cos q_i + c); ``traj`` = (terms, counts, offsets); ``networks`` = the RBF layouts
+    of every joint module; ``jp``, ``js`` the parameter and state rows (one per joint);
+    ``rec`` (14, N, n) is filled.
     """
     terms, counts, offsets = traj
     cf, bf, cg, bg, cpo, bpo, cpc, bpc = networks
     n = q0.shape[0]
     Ts = dt * ctrl_every
-    work = np.zeros(plant[2].shape[0] ** 3 + plant[2].shape[0] ** 2 + 74 * n)
     scratch = np.zeros(cf.shape[0] + cg.shape[0] + cpo.shape[0] + cpc.shape[0])
     q = q0.copy()
     dq = dq0.copy()
     u = np.zeros(n)
+    qd_now = np.zeros(n)
     tau = np.zeros(n)
     qs = np.zeros(n)
     dqs = np.zeros(n)
-    k1q = np.zeros(n); k1v = np.zeros(n); k2q = np.zeros(n); k2v = np.zeros(n)
+    k1v = np.zeros(n); k2q = np.zeros(n); k2v = np.zeros(n)
     k3q = np.zeros(n); k3v = np.zeros(n); k4q = np.zeros(n); k4v = np.zeros(n)
     n_rec = 0
     sample = 0
     for k in range(n_steps):
         t = k * dt
+        record = False
         if k % ctrl_every == 0:
             for i in range(n):                     # each joint module, on its own signals
                 qd, dqd, ddqd = reference(terms, counts, offsets, i, t)
+                qd_now[i] = qd
                 u[i] = joint_step(jp[i], js[i], q[i], dq[i], qd, dqd, ddqd,
                                   cf, bf, cg, bg, cpo, bpo, cpc, bpc, scratch, Ts)
-            if sample % rec_every == 0 and n_rec < rec_t.shape[0]:
-                _record(plant, work, friction, faults, terms, counts, offsets, jp, js, t, q, dq, u,
-                        tau, k1v, rec, n_rec)
-                rec_t[n_rec] = t
-                n_rec += 1
+            record = sample % rec_every == 0 and n_rec < rec_t.shape[0]
             sample += 1
-        # RK4 with the torque held over the step
+        # RK4 with the torque held over the step; stage 1 is also what a recorded sample needs
         _derivative(plant, work, friction, faults, t, q, dq, u, tau, k1v)
+        if record:
+            _record(friction, local, js, q, dq, qd_now, u, tau, k1v, rec, n_rec)
+            rec_t[n_rec] = t
+            n_rec += 1
         for i in range(n):
-            k1q[i] = dq[i]
-            qs[i] = q[i] + 0.5 * dt * k1q[i]
+            qs[i] = q[i] + 0.5 * dt * dq[i]
             dqs[i] = dq[i] + 0.5 * dt * k1v[i]
         _derivative(plant, work, friction, faults, t + 0.5 * dt, qs, dqs, u, tau, k2v)
         for i in range(n):
@@ -90,7 +92,7 @@ def run_loop(plant, friction, faults, traj, jp, js, networks, q0, dq0,
         _derivative(plant, work, friction, faults, t + dt, qs, dqs, u, tau, k4v)
         for i in range(n):
             k4q[i] = dqs[i]
-            q[i] += dt / 6.0 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i])
+            q[i] += dt / 6.0 * (dq[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i])
             dq[i] += dt / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i])
         for i in range(n):
             if not (abs(q[i]) <= div_limit and abs(dq[i]) <= 100.0 * div_limit):
@@ -99,25 +101,25 @@ def run_loop(plant, friction, faults, traj, jp, js, networks, q0, dq0,
 
 
 @njit(cache=True)
-def _record(plant, work, friction, faults, terms, counts, offsets, jp, js, t, q, dq, u, tau, ddq, rec, r):
-    """Store one sample; the coupling Z_i of Eq (2) follows from the actual acceleration."""
+def _record(friction, local, js, q, dq, qd, u, tau, ddq, rec, r):
+    """Store one sample; ``tau`` = u + f_a and ``ddq`` the actual acceleration at this sample.
+
+    The coupling Z_i of Eq (2) follows from the actual acceleration and the plant's own local
+    split: M_i ddq_i + G_i(q_i) + F_i + Z_i = u_i + f_ia (C_i = 0).
+    """
     n = q.shape[0]
-    _derivative(plant, work, friction, faults, t, q, dq, u, tau, ddq)   # tau = u + f_a
     for i in range(n):
-        p = jp[i]
         x = js[i]
-        qd, _, _ = reference(terms, counts, offsets, i, t)
         fr = friction_eq63(friction[i, VISCOUS], friction[i, COULOMB], friction[i, POS_AMP],
                            friction[i, POS_FREQ], friction[i, COULOMB_VEL], q[i], dq[i])
-        # Eq (2): M_i ddq_i + G_i(q_i) + F_i + Z_i = u_i + f_ia   (C_i = 0)
-        z = tau[i] - fr - p[L.M_NOM] * ddq[i] - local_gravity(p, q[i])
+        g_i = local[i, 1] * np.sin(q[i]) + local[i, 2] * np.cos(q[i]) + local[i, 3]
         rec[R_Q, r, i] = q[i]
-        rec[R_QD, r, i] = qd
+        rec[R_QD, r, i] = qd[i]
         rec[R_DQ, r, i] = dq[i]
         rec[R_U, r, i] = u[i]
         rec[R_FA, r, i] = tau[i] - u[i]
         rec[R_FAHAT, r, i] = x[L.FA_HAT]
-        rec[R_Z, r, i] = z
+        rec[R_Z, r, i] = tau[i] - fr - local[i, 0] * ddq[i] - g_i
         rec[R_X1, r, i] = x[L.X1_HAT]
         rec[R_X2, r, i] = x[L.X2_HAT]
         rec[R_DELTA, r, i] = x[L.DELTA_HAT]

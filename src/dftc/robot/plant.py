@@ -41,7 +41,8 @@ class Plant:
         return (self.kind, self.cf_params, a.R0, a.p0, a.axis, a.mass, a.com, a.inertia, a.gravity)
 
     def workspace(self) -> np.ndarray:
-        return np.zeros(workspace_size(self.n) + 4 * self.n)
+        """Work array for ``accelerations``: the chain kernels' workspace plus n for the net torque."""
+        return np.zeros(workspace_size(self.n) + self.n)
 
     def local_split(self) -> list[dict]:
         """The module-local terms of Eq (2) for every joint i: M_i and G_i(q_i) = a sin q_i + b cos q_i + c.
@@ -69,6 +70,11 @@ class Plant:
             out.append({"M": float(M[i, i]), "grav_sin": float(g_at[1] - c),
                         "grav_cos": float(0.5 * (g_at[0] - g_at[2])), "grav_const": float(c)})
         return out
+
+
+def local_array(split: list[dict]) -> np.ndarray:
+    """Plant.local_split() as an (n, 4) array (M_i, grav_sin, grav_cos, grav_const) for the loop."""
+    return np.array([[s["M"], s["grav_sin"], s["grav_cos"], s["grav_const"]] for s in split], dtype=np.float64)
 
 
 def build_plant(model: str, friction: np.ndarray) -> Plant:
