@@ -32,6 +32,6 @@ docs: $(VENV)/.installed
 clean:
 	rm -rf $(OUT) .pytest_cache
 
-# engine benchmarks -> benchmarks/results.json, benchmarks/RESULTS.md
-bench: $(VENV)/.installed
+# benchmarks (references: numpy, solve_ivp, python-control, MuJoCo) -> benchmarks/results.json, RESULTS.md
+bench: $(VENV)/.installed-test
 	$(BIN)/python benchmarks/bench_engine.py

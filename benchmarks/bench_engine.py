@@ -1,14 +1,27 @@
-"""Engine benchmarks: compiled loop vs the same code uncompiled, and the cost of compiling.
+"""`make bench`: dftc's compiled closed loop against what users would otherwise run, in one run.
 
-Writes benchmarks/results.json and benchmarks/RESULTS.md. Every figure is measured in this
-run; ratios compare numbers from the same run. Run with `make bench`.
+Writes benchmarks/results.json and benchmarks/RESULTS.md. Every figure is measured in this run,
+on this machine; every ratio compares numbers from this run. All closed-loop figures are for
+configuration A (plant + 2 observers + 2 controllers) at dt = control period = 1e-4 s.
 
-- dftc_us_per_step: configuration A's closed loop (plant + 2 observers + 2 controllers),
-  dt = 1e-4 s, 20 s, best of 3, wall time per plant step.
-- uncompiled_us_per_step: the same functions with NUMBA_DISABLE_JIT=1 (plain Python + numpy),
-  0.2 s of the same run, in a subprocess; its trajectory is compared with the compiled one.
-- compile_s_first / compile_s_cached: wall time of one `dftc run` of a 0.01 s scenario in a
-  new process with an empty numba cache, then again with the cache filled.
+- dftc_us_per_step: the compiled engine, a 20 s run, best of 7, wall time per plant step
+  (interleaved with the MuJoCo runs).
+- numpy_us_per_step: the same loop written with numpy arrays (benchmarks/reference_numpy.py);
+  python_scalar_us_per_step: written with math scalars (benchmarks/reference_loop.py);
+  uncompiled_us_per_step: dftc's own source with NUMBA_DISABLE_JIT=1, in a subprocess.
+  Each is checked against the engine's trajectory over the short run (max |q| difference).
+- solve_ivp_us_per_step: scipy's solve_ivp integrating the plant between samples (default RK45,
+  and DOP853 at rtol 1e-10), per simulated dt, with its max |q| difference to the engine.
+- python_control_us_per_step: the loop as a python-control NonlinearIOSystem through
+  input_output_response.
+- mujoco_euler_us_per_step: MuJoCo stepping the same arm (Euler, same dt, a PD torque inside
+  MuJoCo, the loop in C through nstep): the physics-engine floor (benchmarks/mujoco_arm.py).
+- joint_step_us_compiled / joint_step_us_python: one joint module's observer + controller step
+  (benchmarks/joint_step_bench.py).
+- batch: 16 scenarios (different faults) in one compiled call on 1 and 2 threads, and one by one.
+- peak_mem_600s_mb: peak resident memory of a process that runs 600 s with default recording.
+- compile_s_first / compile_s_cached: wall time of a new process that imports dftc and runs a
+  0.01 s scenario, with an empty numba cache, then with the cache filled.
 """
 from __future__ import annotations
 
@@ -23,36 +36,174 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-SHORT = 0.2
+sys.path.insert(0, str(HERE))
+
+from dftc import scenario, sim  # noqa: E402
+
+SHORT = 0.05          # s of simulated time for the slow loops (500 steps)
+FAULT_AT = 0.02       # fault onset inside the short window
 
 
-def _compiled(duration: float):
-    from dftc import scenario, sim
-    sc = scenario.shipped("paper_config_a").with_simulation(duration=duration)
-    best, tr = np.inf, None
-    for _ in range(3):
+def _short_scenario():
+    raw = scenario.shipped("paper_config_a").to_dict()
+    raw["faults"][0]["onset"] = FAULT_AT
+    raw["simulation"]["duration"] = SHORT
+    return scenario.from_dict(raw)
+
+
+def _best(fn, repeat=3):
+    best, out = np.inf, None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def closed_loop(repeat: int = 7) -> dict:
+    """dftc's 20 s run and MuJoCo's 20 s of steps, interleaved, best of ``repeat`` each: on a
+    shared machine the speed drifts, and interleaving exposes both to the same drift."""
+    import mujoco_arm
+    sc = scenario.shipped("paper_config_a")
+    sim.simulate(sc.with_simulation(duration=0.01))
+    best, best_mj, ratios = np.inf, np.inf, []
+    for _ in range(repeat):
         tr = sim.simulate(sc)
+        mj = mujoco_arm.us_per_step(20.0, repeat=1)
         best = min(best, tr.wall_time_s / tr.steps)
-    return best * 1e6, tr
+        best_mj = min(best_mj, mj)
+        ratios.append(tr.wall_time_s / tr.steps * 1e6 / mj)
+    chk = mujoco_arm.check_dynamics()
+    return {"dftc_us_per_step": best * 1e6, "dftc_real_time_factor": 1e-4 / best,
+            "mujoco_euler_us_per_step": best_mj, "dftc_over_mujoco_euler_paired_median": float(np.median(ratios)),
+            "mujoco_mass_matrix_rel_difference": chk["mass_matrix_rel"],
+            "mujoco_bias_rel_difference": chk["bias_rel"]}
+
+
+def references() -> dict:
+    import control  # noqa: F401  (import cost kept out of the timing)
+    from reference_loop import ReferenceLoop
+    from reference_numpy import NumpyReferenceLoop
+
+    sc = _short_scenario()
+    tr = sim.simulate(sc)
+    n = tr.steps
+    res = {"short_run_steps": n}
+    paired = scenario.shipped("paper_config_a").with_simulation(duration=2.0)
+    for key, loop in (("numpy", NumpyReferenceLoop(sc)), ("python_scalar", ReferenceLoop(sc))):
+        walls, ratios = [], []
+        for _ in range(5):                   # each timing paired with a dftc run right after it
+            t0 = time.perf_counter()
+            t, q, dq, u = loop.run_rk4()
+            walls.append((time.perf_counter() - t0) / n)
+            d = sim.simulate(paired)
+            ratios.append(walls[-1] / (d.wall_time_s / d.steps))
+        res[f"{key}_us_per_step"] = min(walls) * 1e6
+        res[f"{key}_over_dftc_paired_median"] = float(np.median(ratios))
+        res[f"{key}_max_abs_q_difference"] = float(np.max(np.abs(q - tr.q)))
+    ref = ReferenceLoop(sc)
+    for key, kw in (("solve_ivp", {}), ("solve_ivp_tight", dict(method="DOP853", rtol=1e-10, atol=1e-12))):
+        wall, (t, q, dq, u) = _best(lambda: ref.run_solve_ivp(n, **kw))
+        res[f"{key}_us_per_step"] = wall / n * 1e6
+        res[f"{key}_max_abs_q_difference"] = float(np.max(np.abs(q - tr.q)))
+        res[f"{key}_max_abs_dq_difference"] = float(np.max(np.abs(dq - tr.dq)))
+    wall, (t, q, dq) = _best(lambda: ref.run_python_control(n))
+    res["python_control_us_per_step"] = wall / n * 1e6
+    res["python_control_max_abs_q_difference"] = float(np.max(np.abs(q[:n] - tr.q)))
+    return res
 
 
 _UNCOMPILED = f"""
 import json, sys
 from dftc import scenario, sim
-sc = scenario.shipped("paper_config_a").with_simulation(duration={SHORT})
-tr = sim.simulate(sc)
+raw = scenario.shipped("paper_config_a").to_dict()
+raw["faults"][0]["onset"] = {FAULT_AT}
+raw["simulation"]["duration"] = {SHORT}
+tr = sim.simulate(scenario.from_dict(raw))
 json.dump({{"us": tr.wall_time_s / tr.steps * 1e6, "q": tr.q.tolist()}}, sys.stdout)
 """
 
 
-def _uncompiled():
+def uncompiled() -> dict:
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")
     out = subprocess.run([sys.executable, "-c", _UNCOMPILED], env=env, check=True, capture_output=True, text=True)
     r = json.loads(out.stdout)
-    return r["us"], np.array(r["q"])
+    tr = sim.simulate(_short_scenario())
+    return {"uncompiled_us_per_step": r["us"],
+            "uncompiled_max_abs_q_difference": float(np.max(np.abs(np.array(r["q"]) - tr.q)))}
 
 
-def _compile_times():
+def joint_step() -> dict:
+    import joint_step_bench
+    return joint_step_bench.measure(repeat=7)
+
+
+def batch(n_runs: int = 16, duration: float = 2.0, repeat: int = 7) -> dict:
+    from dftc.batch import simulate_many
+    base = scenario.shipped("paper_config_a").to_dict()
+    exprs = ["8", "3*sin(20*t)", "min(20*tau, 6)", "0.5*dq", "-5", "4*cos(5*t)", "2 + sin(q)", "8*exp(-tau)"]
+    scs = []
+    for k in range(n_runs):
+        raw = json.loads(json.dumps(base))
+        raw["name"] = f"batch_{k}"
+        raw["simulation"]["duration"] = duration
+        raw["faults"][0].update(onset=0.5 + 0.1 * k, expression=exprs[k % len(exprs)])
+        scs.append(scenario.from_dict(raw))
+    singles = [sim.simulate(sc) for sc in scs]
+    serial = np.inf
+    walls = {1: np.inf, 2: np.inf}
+    identical = True
+    ratios = []
+    for _ in range(repeat):                  # one by one, 1 and 2 threads interleaved, best of each
+        serial = min(serial, sum(sim.simulate(sc).wall_time_s for sc in scs))
+        pair = {}
+        for threads in (1, 2):
+            trs = simulate_many(scs, threads=threads)
+            pair[threads] = sum(t.wall_time_s for t in trs)
+            walls[threads] = min(walls[threads], pair[threads])
+            identical &= all(np.array_equal(a.signals[k], b.signals[k]) for a, b in zip(trs, singles)
+                             for k in a.signals)
+        ratios.append(pair[1] / pair[2])
+    steps = n_runs * singles[0].steps
+    return {"batch_runs": n_runs, "batch_run_duration_s": duration,
+            "batch_bit_identical_to_single_runs": bool(identical),
+            "batch_wall_s_1thread": walls[1], "batch_wall_s_2threads": walls[2],
+            "one_by_one_wall_s": serial,
+            "batch_scenario_steps_per_s": steps / walls[2],
+            "batch_speedup_2cores": float(np.median(ratios)),
+            "batch_speedup_2cores_best_over_best": walls[1] / walls[2],
+            "batch_speedup_over_one_by_one": serial / walls[2]}
+
+
+_MEMORY = """
+import json, sys
+from dftc import scenario, sim
+from dftc.metrics import run_metrics
+raw = scenario.shipped("paper_config_a").to_dict()
+raw["simulation"].pop("record_every", None)      # default recording (bounded)
+raw["simulation"]["duration"] = float(sys.argv[1])
+tr = sim.simulate(scenario.from_dict(raw))
+run_metrics(tr)
+# VmHWM: this process's own peak (ru_maxrss would carry over the parent's peak through fork + exec)
+hwm = next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM:"))
+json.dump({"rss_mb": hwm / 1024, "samples": len(tr.t),
+           "record_period": tr.record_period, "steps": tr.steps, "completed": tr.completed}, sys.stdout)
+"""
+
+
+def memory() -> dict:
+    def run(duration):
+        out = subprocess.run([sys.executable, "-c", _MEMORY, str(duration)], check=True, capture_output=True, text=True)
+        return json.loads(out.stdout)
+    idle, long = run(0.01), run(600.0)
+    n = 2
+    return {"peak_mem_600s_mb": long["rss_mb"], "peak_mem_0.01s_mb": idle["rss_mb"],
+            "mem_600s_recorded_samples": long["samples"], "mem_600s_record_period_s": long["record_period"],
+            "mem_600s_steps": long["steps"], "mem_600s_completed": long["completed"],
+            "mem_600s_record_buffer_mb": 8 * (14 * n + 1) * long["samples"] / 2**20}
+
+
+def compile_times() -> dict:
     with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
         env = dict(os.environ, DFTC_CACHE_DIR=cache)
         code = ("from dftc import scenario, sim; "
@@ -62,39 +213,147 @@ def _compile_times():
             t0 = time.perf_counter()
             subprocess.run([sys.executable, "-c", code], env=env, check=True, cwd=out)
             times.append(time.perf_counter() - t0)
-    return times
+    return {"compile_s_first": times[0], "compile_s_cached": times[1]}
+
+
+GOALS = [("numpy_over_dftc_paired_median", ">=", 200.0), ("dftc_over_mujoco_euler_paired_median", "<=", 1.0),
+         ("joint_step_us_compiled", "<=", 0.5), ("batch_speedup_2cores", ">=", 1.8),
+         ("peak_mem_600s_mb", "<", 200.0)]
 
 
 def main() -> int:
-    dftc_us, _ = _compiled(20.0)
-    _, tr_short = _compiled(SHORT)
-    numpy_us, q_unc = _uncompiled()
-    first, cached = _compile_times()
-    res = {
-        "machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]},
-        "dftc_us_per_step": dftc_us,
-        "uncompiled_us_per_step": numpy_us,
-        "uncompiled_over_dftc": numpy_us / dftc_us,
-        "uncompiled_max_abs_q_difference": float(np.max(np.abs(q_unc - tr_short.q))),
-        "real_time_factor_config_a": 1e6 / dftc_us * 1e-4,
-        "compile_s_first": first,
-        "compile_s_cached": cached,
-    }
+    import numba
+    res = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0], "numpy": np.__version__,
+                       "numba": numba.__version__}}
+    for part in (closed_loop, references, uncompiled, joint_step, batch, memory, compile_times):
+        t0 = time.perf_counter()
+        res.update(part())
+        print(f"{part.__name__}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    d = res["dftc_us_per_step"]
+    for key in ("numpy", "python_scalar", "uncompiled", "solve_ivp", "solve_ivp_tight", "python_control"):
+        res[f"{key}_over_dftc"] = res[f"{key}_us_per_step"] / d
+    res["dftc_over_mujoco_euler"] = d / res["mujoco_euler_us_per_step"]
+    res["goals"] = {k: {"goal": f"{op} {v:g}", "met": bool(eval_goal(res[k], op, v))} for k, op, v in GOALS}
     (HERE / "results.json").write_text(json.dumps(res, indent=2) + "\n")
-    rows = [("dftc compiled loop, config A [µs/step]", f"{dftc_us:.3f}"),
-            ("same code uncompiled (Python + numpy) [µs/step]", f"{numpy_us:.1f}"),
-            ("uncompiled / compiled", f"{numpy_us / dftc_us:.0f}"),
-            (f"max abs(q) difference, uncompiled vs compiled over {SHORT} s [rad]",
-             f"{res['uncompiled_max_abs_q_difference']:.2e}"),
-            ("real-time factor, config A at dt = 1e-4", f"{res['real_time_factor_config_a']:.1f}"),
-            ("first run in a new process, empty cache [s]", f"{first:.1f}"),
-            ("next process, cache filled [s]", f"{cached:.1f}")]
-    md = ["# Benchmark results", "", "Regenerate with `make bench` (benchmarks/bench_engine.py); all numbers are "
-          "from one run on this machine.", "", "| quantity | value |", "|---|---|"]
-    md += [f"| {a} | {b} |" for a, b in rows]
-    (HERE / "RESULTS.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    (HERE / "RESULTS.md").write_text(markdown(res))
+    update_readme(res)
+    print(markdown(res))
     return 0
+
+
+def readme_block(r: dict) -> str:
+    """The README's figures from this run (between its bench markers)."""
+    d = r["dftc_us_per_step"]
+    rows = [("dftc compiled engine", d), ("Python + numpy arrays (reference_numpy.py)", r["numpy_us_per_step"]),
+            ("plain Python scalars (reference_loop.py)", r["python_scalar_us_per_step"]),
+            ("scipy `solve_ivp` between samples, RK45 defaults", r["solve_ivp_us_per_step"]),
+            ("python-control `input_output_response`", r["python_control_us_per_step"]),
+            ("MuJoCo, same arm, Euler, PD torque, physics only", r["mujoco_euler_us_per_step"])]
+    lines = ["| configuration A closed loop | µs per 1e-4 s step | × dftc |", "|---|---|---|"]
+    lines += [f"| {name} | {v:.3g} | {v / d:.3g} |" for name, v in rows]
+    lines += [
+        "",
+        f"- measured back to back (median of pairs, as the speed of this machine drifts): numpy reference / dftc "
+        f"{r['numpy_over_dftc_paired_median']:.0f}, dftc / MuJoCo {r['dftc_over_mujoco_euler_paired_median']:.2f};",
+        f"- one joint module's observer + controller step: {r['joint_step_us_compiled']:.2f} µs compiled "
+        f"(`joint_step_us_compiled`), {r['joint_step_us_python']:.1f} µs through `JointModule.step` "
+        "(`joint_step_us_python`);",
+        f"- a batch of {r['batch_runs']} runs: {r['batch_scenario_steps_per_s']:.3g} scenario-steps per second on "
+        f"2 threads, {r['batch_speedup_2cores']:.2f} × the same batch on 1 thread (`batch_speedup_2cores`), "
+        f"bit-identical to single runs;",
+        f"- a 600 s run at dt = 1e-4 s with the default recording peaks at {r['peak_mem_600s_mb']:.0f} MiB resident "
+        f"(`peak_mem_600s_mb`); the same process after a 0.01 s run holds {r['peak_mem_0.01s_mb']:.0f} MiB "
+        "(Python, numpy, numba, the compiled code);",
+        f"- compiling: {r['compile_s_first']:.1f} s for a short run in a new process with an empty cache "
+        f"(`compile_s_first`), {r['compile_s_cached']:.1f} s in the next process (`compile_s_cached`), "
+        "both process wall times with the imports.",
+    ]
+    return "\n".join(lines)
+
+
+def update_readme(r: dict) -> None:
+    path = HERE.parent / "README.md"
+    text = path.read_text(encoding="utf-8")
+    a, b = "<!-- bench:start -->", "<!-- bench:end -->"
+    if a in text and b in text:
+        head, rest = text.split(a, 1)
+        _, tail = rest.split(b, 1)
+        path.write_text(head + a + "\n" + readme_block(r) + "\n" + b + tail, encoding="utf-8")
+
+
+def eval_goal(x, op, v):
+    return {"<=": x <= v, ">=": x >= v, "<": x < v}[op]
+
+
+def markdown(r: dict) -> str:
+    d = r["dftc_us_per_step"]
+
+    def row(name, key, fmt="{:.3g}", ratio=True, err=None):
+        cells = [name, fmt.format(r[key]), f"{r[key] / d:.0f}" if ratio else ""]
+        cells.append(f"{r[err]:.1e}" if err else "")
+        return "| " + " | ".join(cells) + " |"
+
+    m = r["machine"]
+    lines = [
+        "# Benchmark results", "",
+        f"Regenerate with `make bench` (benchmarks/bench_engine.py). All numbers come from one run on one "
+        f"machine ({m['cpus']} cores, Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}); ratios "
+        "compare numbers of that run. Configuration A's closed loop (plant + 2 observers + 2 controllers), "
+        "dt = control period = 1e-4 s.", "",
+        "## Closed loop, per simulated step of 1e-4 s", "",
+        "| implementation | µs per step | × dftc | max abs q difference to dftc [rad] |", "|---|---|---|---|",
+        f"| dftc compiled engine (20 s run) | {d:.3f} | 1 | — |",
+        row("same loop, Python + numpy arrays (reference_numpy.py)", "numpy_us_per_step", err="numpy_max_abs_q_difference"),
+        row("same loop, Python + math scalars (reference_loop.py)", "python_scalar_us_per_step",
+            err="python_scalar_max_abs_q_difference"),
+        row("dftc's source uncompiled (NUMBA_DISABLE_JIT=1)", "uncompiled_us_per_step", err="uncompiled_max_abs_q_difference"),
+        row("scipy solve_ivp between samples, RK45 defaults", "solve_ivp_us_per_step", err="solve_ivp_max_abs_q_difference"),
+        row("scipy solve_ivp between samples, DOP853 rtol 1e-10", "solve_ivp_tight_us_per_step",
+            err="solve_ivp_tight_max_abs_q_difference"),
+        row("python-control NonlinearIOSystem, input_output_response", "python_control_us_per_step",
+            err="python_control_max_abs_q_difference"),
+        f"| MuJoCo, same arm, Euler, PD torque, nstep in C (physics only) | {r['mujoco_euler_us_per_step']:.3f} | "
+        f"{r['mujoco_euler_us_per_step'] / d:.2f} | M: {r['mujoco_mass_matrix_rel_difference']:.0e} rel., "
+        f"bias: {r['mujoco_bias_rel_difference']:.0e} rel. |",
+        "", f"The slow loops ran {r['short_run_steps']} steps (0.05 s, fault at 0.02 s); the difference column "
+        "compares their trajectories with the engine's over that run. For MuJoCo it compares the model's mass "
+        "matrix and bias forces with dftc's closed form at 50 random states.", "",
+        f"dftc runs configuration A {r['dftc_real_time_factor']:.0f}× faster than real time.", "",
+        "## One joint module, per observer + controller step", "",
+        "| | µs per step |", "|---|---|",
+        f"| compiled, inside one numba loop (`joint_step`) | {r['joint_step_us_compiled']:.3f} |",
+        f"| through the Python API (`JointModule.step`) | {r['joint_step_us_python']:.2f} |", "",
+        f"Replaying joint 1's recorded local signals ({r['replayed_samples']} samples) reproduces its recorded "
+        f"torque to {r['max_abs_u_difference_compiled']:.1e} N m (compiled) and "
+        f"{r['max_abs_u_difference_python']:.1e} N m (Python API).", "",
+        "## Batch", "",
+        f"{r['batch_runs']} runs of {r['batch_run_duration_s']:g} s with different faults "
+        f"(bit-identical to single runs: {'yes' if r['batch_bit_identical_to_single_runs'] else 'NO'}).", "",
+        "| | wall [s] |", "|---|---|",
+        f"| one by one (`sim.simulate`) | {r['one_by_one_wall_s']:.3f} |",
+        f"| one compiled call, 1 thread | {r['batch_wall_s_1thread']:.3f} |",
+        f"| one compiled call, 2 threads | {r['batch_wall_s_2threads']:.3f} |", "",
+        f"{r['batch_scenario_steps_per_s']:.3g} scenario-steps per second on 2 threads; speedup 2 threads over 1 "
+        f"(`batch_speedup_2cores`, median of the back-to-back pairs): {r['batch_speedup_2cores']:.2f} "
+        f"(best over best: {r['batch_speedup_2cores_best_over_best']:.2f}); over one by one: "
+        f"{r['batch_speedup_over_one_by_one']:.2f}.", "",
+        "## Memory and first-run cost", "",
+        "| | value |", "|---|---|",
+        f"| peak resident memory, 600 s run at dt = 1e-4, default recording [MiB] | {r['peak_mem_600s_mb']:.0f} |",
+        f"| the same process with a 0.01 s run (interpreter, numpy, numba, compiled code) [MiB] | {r['peak_mem_0.01s_mb']:.0f} |",
+        f"| 600 s run: recorded samples / record period | {r['mem_600s_recorded_samples']} / {r['mem_600s_record_period_s']:g} s |",
+        f"| 600 s run: record buffer, 8 (14 n + 1) N bytes [MiB] | {r['mem_600s_record_buffer_mb']:.1f} |",
+        f"| first process, empty numba cache (`compile_s_first`) [s] | {r['compile_s_first']:.1f} |",
+        f"| next process, cache filled (`compile_s_cached`) [s] | {r['compile_s_cached']:.1f} |", "",
+        "## Goals", "",
+        "The ratios are medians of back-to-back pairs (numpy reference then a dftc run; dftc then MuJoCo; "
+        "1 then 2 threads): this machine's speed drifts by tens of percent within seconds, and a pair "
+        "measured back to back sees the same drift.", "",
+        "| quantity | value | goal | met |", "|---|---|---|---|",
+    ]
+    for k, g in r["goals"].items():
+        lines.append(f"| {k} | {r[k]:.3g} | {g['goal']} | {'yes' if g['met'] else 'no'} |")
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":

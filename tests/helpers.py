@@ -1,4 +1,5 @@
 """Small shared test utilities."""
+import json
 
 
 def rk4(f, x0, dt, steps):
@@ -11,3 +12,22 @@ def rk4(f, x0, dt, steps):
         k4 = f(x + dt * k3)
         x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return x
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)  # JSON string escapes are valid TOML basic-string escapes
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{json.dumps(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    raise TypeError(type(v))
+
+
+def to_toml(raw: dict) -> str:
+    """A scenario dict as TOML text (every table inline; enough for this schema)."""
+    return "".join(f"{json.dumps(k)} = {_toml_value(v)}\n" for k, v in raw.items())

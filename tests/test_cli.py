@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 
 from dftc import cli
+
+from helpers import to_toml
 from dftc.scenario import load, shipped
 
 JOINT_KEYS = {"joint", "faulty", "fault_onset", "tracking_rmse_pre", "tracking_rmse_post",
@@ -22,25 +24,6 @@ TRACE_ARRAYS = ("q", "q_d", "dq", "u", "f_a", "f_a_hat")
 
 
 # ----------------------------------------------------------------------------- helpers
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)  # JSON string escapes are valid TOML basic-string escapes
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{json.dumps(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(type(v))
-
-
-def to_toml(raw: dict) -> str:
-    """A scenario dict as TOML text (every table inline; enough for this schema)."""
-    return "".join(f"{json.dumps(k)} = {_toml_value(v)}\n" for k, v in raw.items())
-
 
 def write_scenario(path, raw: dict):
     path.write_text(to_toml(raw), encoding="utf-8")

@@ -3,7 +3,7 @@
 The reference drives one JointModule per joint with that joint's own signals only, integrates
 the closed-form plant with its own RK4, and evaluates the fault with the expression's pure-Python
 evaluator, so it checks the loop's orchestration: sampling, zero-order hold, RK4 stages, fault
-timing and recording.
+timing (a fault acts from the first plant step at or after its onset) and recording.
 """
 import numpy as np
 
@@ -26,11 +26,13 @@ def _python_loop(sc, n_steps):
     p = config_a_params()
     fault, prog = sc.faults[0], sc.programs[0]
 
-    def accel(t, q, dq, u):
+    k_on = int(np.ceil(fault["onset"] / dt - 1e-9))   # the first plant step the fault acts in
+
+    def accel(k, t, q, dq, u):
         tau = u.copy()
         j = fault["joint"] - 1
-        if t >= fault["onset"]:
-            tau[j] += prog.evaluate(q[j], dq[j], t, t - fault["onset"])
+        if k >= k_on:                                  # every RK4 stage of that step and later
+            tau[j] += prog.evaluate(q[j], dq[j], t, max(t - fault["onset"], 0.0))
         for i in range(2):
             tau[i] -= friction_eq63(*b.plant.friction[i], q[i], dq[i])
         out = np.zeros(2)
@@ -47,13 +49,13 @@ def _python_loop(sc, n_steps):
                 u[i] = m.step(q[i], dq[i], qd, dqd, ddqd)      # joint i's own signals only
             qs.append(q.copy())
             us.append(u.copy())
-        a1 = accel(t, q, dq, u)
+        a1 = accel(k, t, q, dq, u)
         v1 = dq
-        a2 = accel(t + 0.5 * dt, q + 0.5 * dt * v1, dq + 0.5 * dt * a1, u)
+        a2 = accel(k, t + 0.5 * dt, q + 0.5 * dt * v1, dq + 0.5 * dt * a1, u)
         v2 = dq + 0.5 * dt * a1
-        a3 = accel(t + 0.5 * dt, q + 0.5 * dt * v2, dq + 0.5 * dt * a2, u)
+        a3 = accel(k, t + 0.5 * dt, q + 0.5 * dt * v2, dq + 0.5 * dt * a2, u)
         v3 = dq + 0.5 * dt * a2
-        a4 = accel(t + dt, q + dt * v3, dq + dt * a3, u)
+        a4 = accel(k, t + dt, q + dt * v3, dq + dt * a3, u)
         v4 = dq + dt * a3
         q = q + dt / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4)
         dq = dq + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
@@ -72,3 +74,23 @@ def test_compiled_loop_matches_a_python_loop_of_joint_modules():
     assert np.any(tr.f_a[:, 0] == 8.0) and np.any(tr.f_a[:, 0] == 0.0)
     np.testing.assert_allclose(tr.q, q_ref, rtol=0, atol=1e-12)   # bit-identical here
     np.testing.assert_allclose(tr.u, u_ref, rtol=1e-12, atol=1e-9)
+
+
+def test_a_fault_acts_from_its_onset_step_and_not_before():
+    from dftc.faults import onset_step
+    assert onset_step(6.0, 1e-4) == 60000 and onset_step(0.02, 1e-4) == 200
+    assert onset_step(0.00015, 1e-4) == 2 and onset_step(0.0, 1e-4) == 0
+    raw = scenario.shipped("paper_config_a").to_dict()
+    raw["faults"][0]["onset"] = 0.02
+    raw["simulation"]["duration"] = 0.03
+    faulty = sim.simulate(scenario.from_dict(raw))
+    raw["faults"] = []
+    healthy = sim.simulate(scenario.from_dict(raw))
+    k = 200                                             # the sample at t = onset
+    assert faulty.t[k] == 0.02
+    # the state at the onset sample is untouched by the fault (no stage of the step before it
+    # sees the fault), the delivered torque from it on carries the full fault
+    assert np.array_equal(faulty.q[:k + 1], healthy.q[:k + 1])
+    assert np.array_equal(faulty.dq[:k + 1], healthy.dq[:k + 1])
+    assert np.all(faulty.f_a[:k, 0] == 0.0) and np.all(faulty.f_a[k:, 0] == 8.0)
+    assert not np.array_equal(faulty.dq[k + 1], healthy.dq[k + 1])

@@ -25,9 +25,13 @@ def _parser() -> argparse.ArgumentParser:
         "sliding-mode observer that estimates its actuator fault and a dual closed-loop integral "
         "sliding-mode controller that compensates it (Zhao, Li, Liu, Li, PLoS ONE 2015)."))
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    r = sub.add_parser("run", help="run one scenario file", description=(
-        "Run a scenario TOML file. Writes DIR/<scenario name>/metrics.json, trace.npz and figures."))
-    r.add_argument("scenario", help="scenario file (.toml), or the name of a shipped one (paper_config_a, paper_config_b)")
+    r = sub.add_parser("run", help="run one or more scenario files", description=(
+        "Run scenario TOML files. Writes DIR/<scenario name>/metrics.json, trace.npz and figures. "
+        "Several files run as one parallel batch; they must share the robot model, the networks and "
+        "the time grid (dt, duration, control_period, record_every, max_samples)."))
+    r.add_argument("scenario", nargs="+",
+                   help="scenario file (.toml), or the name of a shipped one (paper_config_a, paper_config_b)")
+    r.add_argument("--threads", type=int, default=None, help="cores for a batch (default: all)")
     r.add_argument("--out", default="out", help="output folder (default: out)")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     rp = sub.add_parser("reproduce", help="run the paper's two configurations and write report.md", description=(
@@ -49,8 +53,34 @@ def _load(ref: str):
     return load(ref)
 
 
+def _run(args) -> int:
+    from .batch import BatchError, simulate_many
+    from .outputs import write_run
+    from .sim import simulate
+    if args.threads is not None and args.threads < 1:
+        raise BatchError(f"--threads: must be a whole number >= 1, got {args.threads}")
+    scenarios = [_load(ref) for ref in args.scenario]
+    names = [sc.name for sc in scenarios]
+    for k, name in enumerate(names):
+        if name in names[:k]:
+            raise BatchError(f"scenario[{k}].name: {name!r} is used twice; each run needs its own output folder")
+    traces = [simulate(scenarios[0])] if len(scenarios) == 1 else simulate_many(scenarios, args.threads)
+    code = 0
+    for sc, tr in zip(scenarios, traces):
+        m = write_run(tr, args.out, figures=not args.no_figures)
+        print(f"{sc.name}: {m['simulated_time']:g} s simulated in {m['wall_time_s']:.2f} s -> "
+              f"{Path(args.out) / sc.name}")
+        if not tr.completed:
+            print(f"dftc: {sc.name}: {tr.message}", file=sys.stderr)
+            code = EXIT_DIVERGED
+    if len(traces) > 1:
+        print(f"batch of {len(traces)} runs in {sum(t.wall_time_s for t in traces):.2f} s")
+    return code
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    from .batch import BatchError
     from .scenario import ScenarioError
     try:
         if args.command == "validate":
@@ -58,23 +88,13 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{sc.name}: valid ({sc.n_joints} joints, {len(sc.faults)} faults)")
             return 0
         if args.command == "run":
-            sc = _load(args.scenario)
-            from .outputs import write_run
-            from .sim import simulate
-            tr = simulate(sc)
-            m = write_run(tr, args.out, figures=not args.no_figures)
-            print(f"{sc.name}: {m['simulated_time']:g} s simulated in {m['wall_time_s']:.2f} s -> "
-                  f"{Path(args.out) / sc.name}")
-            if not tr.completed:
-                print(f"dftc: {sc.name}: {tr.message}", file=sys.stderr)
-                return EXIT_DIVERGED
-            return 0
+            return _run(args)
         if args.command == "reproduce":
             from .reproduce import reproduce
             res = reproduce(args.out, check_step=not args.no_step_check, docs_dir=args.docs)
             print(f"report: {Path(args.out) / 'report.md'}")
             return 0 if all(m["completed"] for m in res.metrics.values()) else EXIT_DIVERGED
-    except ScenarioError as exc:
+    except (ScenarioError, BatchError) as exc:
         print(f"dftc: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     return 0

@@ -24,11 +24,11 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
-from .local_model import clip_g, f_nominal, g_nominal, g_step_allowed
+from .local_model import clip_g, g_nominal, g_step_allowed
 from .rbf import dot, rbf_eval
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def switching(s, phi):
     """sgn(s) for phi = 0, else the saturation sat(s / phi)."""
     if phi <= 0.0:
@@ -41,10 +41,13 @@ def switching(s, phi):
     return r
 
 
-@njit(cache=True)
-def controller_step(p, x, q, dq, qd, dqd, ddqd, fa_hat, sig_f, sig_g, cpc, bpc, sig_pc,
+@njit(cache=True, inline="always")
+def controller_step(p, x, q, dq, qd, dqd, ddqd, fa_hat, f_nom, sig_f, sig_g, cpc, bpc, sig_pc,
                     kf, kg, kpc, thf, thg, thp, Ts):
-    """One sample of the dual closed loop; returns the torque command u_i, Eq (48)."""
+    """One sample of the dual closed loop; returns the torque command u_i, Eq (48).
+
+    ``f_nom`` is the module's nominal f_i(q_i, dq_i) of Eq (5) (local_model.f_nominal).
+    """
     k1 = p[L.K1]
     rho1 = p[L.RHO1]
     e_p = qd - q                                                   # Eq (34)
@@ -54,7 +57,7 @@ def controller_step(p, x, q, dq, qd, dqd, ddqd, fa_hat, sig_f, sig_g, cpc, bpc, 
     s_v = e_v + p[L.K2] * x[L.INT_EV]                              # Eq (40)
     de_p = dqd - dq
     dw_d = ddqd + k1 * de_p + rho1 * (de_p + k1 * e_p)             # d/dt of w_id
-    f_hat = f_nominal(p, q, dq) + dot(x[thf:thf + kf], sig_f, kf)  # Eq (42)
+    f_hat = f_nom + dot(x[thf:thf + kf], sig_f, kf)                # Eq (42)
     g_raw = g_nominal(p) + dot(x[thg:thg + kg], sig_g, kg)         # Eq (43)
     g_hat = clip_g(p, g_raw)
     rbf_eval(cpc, bpc, abs(s_v), 0.0, sig_pc)

@@ -33,7 +33,7 @@ import numpy as np
 from llvmlite import ir
 from numba import carray, njit, types
 from numba.core import cgutils
-from numba.extending import intrinsic
+from numba.extending import intrinsic, overload
 
 __all__ = ["ExpressionError", "Program", "parse", "pack", "evaluate_program",
            "MAX_LENGTH", "MAX_DEPTH", "STACK_SIZE"]
@@ -328,6 +328,18 @@ def _stack_buffer(typingctx):
     return types.CPointer(types.float64)(), codegen
 
 
+def _new_stack():
+    """The VM's stack: a numpy array in plain Python (NUMBA_DISABLE_JIT=1), on the native stack when compiled."""
+    return np.empty(STACK_SIZE)
+
+
+@overload(_new_stack)
+def _new_stack_compiled():
+    def impl():
+        return carray(_stack_buffer(), STACK_SIZE)
+    return impl
+
+
 @njit(cache=True, error_model="numpy")
 def evaluate_program(code, consts, code_start, code_end, const_start, q, dq, t, tau):
     """Run the program ``code[code_start:code_end]`` whose constants start at
@@ -336,7 +348,7 @@ def evaluate_program(code, consts, code_start, code_end, const_start, q, dq, t, 
     ``code`` must come from :func:`parse` / :func:`pack`: the stack height is
     checked there, not here.
     """
-    stack = carray(_stack_buffer(), STACK_SIZE)
+    stack = _new_stack()
     sp = 0
     for i in range(code_start, code_end, 2):
         op = code[i]

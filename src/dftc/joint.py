@@ -14,18 +14,20 @@ from numba import njit
 
 from . import layout as L
 from .controller import controller_step
+from .local_model import f_nominal
 from .observer import observer_estimate, observer_propagate
-from .rbf import RBFLayout, rbf_eval
+from .rbf import RBFLayout, rbf_eval, rbf_eval_grid2
 
 
-@njit(cache=True)
-def joint_step(p, x, q, dq, qd, dqd, ddqd, cf, bf, cg, bg, cpo, bpo, cpc, bpc, scratch, Ts):
+@njit(cache=True, inline="always")
+def joint_step(p, x, q, dq, qd, dqd, ddqd, fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, scratch, Ts):
     """One sample of joint i: DSMO estimate (Eq 26) -> torque (Eq 48) -> DSMO and weight updates.
 
-    ``p`` and ``x`` are joint i's parameter and state rows; ``scratch`` is a work row.
+    ``p`` and ``x`` are joint i's parameter and state rows; ``scratch`` is a work row; the
+    network arrays are Networks.arrays() (the f network as its two grid axes over q_i, dq_i).
     Returns the torque command u_i to hold until the next sample.
     """
-    kf = cf.shape[0]
+    kf = fq.shape[0] * fdq.shape[0]
     kg = cg.shape[0]
     kpo = cpo.shape[0]
     kpc = cpc.shape[0]
@@ -34,12 +36,13 @@ def joint_step(p, x, q, dq, qd, dqd, ddqd, cf, bf, cg, bg, cpo, bpo, cpc, bpc, s
     sig_g = scratch[kf:kf + kg]
     sig_po = scratch[kf + kg:kf + kg + kpo]
     sig_pc = scratch[kf + kg + kpo:kf + kg + kpo + kpc]
-    rbf_eval(cf, bf, q, dq, sig_f)
+    rbf_eval_grid2(fq, fdq, bf, q, dq, sig_f)
     rbf_eval(cg, bg, q, 0.0, sig_g)
+    f_nom = f_nominal(p, q, dq)
     fa_hat, v2s, g_hat_o, g_raw_o, e2 = observer_estimate(p, x, q, dq, sig_g, kg, thgo)
-    u = controller_step(p, x, q, dq, qd, dqd, ddqd, fa_hat, sig_f, sig_g, cpc, bpc, sig_pc,
+    u = controller_step(p, x, q, dq, qd, dqd, ddqd, fa_hat, f_nom, sig_f, sig_g, cpc, bpc, sig_pc,
                         kf, kg, kpc, thf, thg, thp, Ts)
-    observer_propagate(p, x, q, dq, u, v2s, g_hat_o, g_raw_o, e2, sig_f, sig_g, cpo, bpo, sig_po,
+    observer_propagate(p, x, q, dq, u, v2s, g_hat_o, g_raw_o, e2, f_nom, sig_f, sig_g, cpo, bpo, sig_po,
                        kf, kg, kpo, thfo, thgo, thpo, Ts)
     x[L.U] = u
     x[L.FA_HAT] = fa_hat
@@ -52,13 +55,18 @@ def joint_step(p, x, q, dq, qd, dqd, ddqd, cf, bf, cg, bg, cpo, bpo, cpc, bpc, s
 class Networks:
     """The RBF layouts every joint module uses (one parameter set for all)."""
 
-    f: RBFLayout    # inputs (q_i, dq_i), Eqs (11), (42)
+    f: RBFLayout    # inputs (q_i, dq_i), Eqs (11), (42); a tensor grid
     g: RBFLayout    # input q_i, Eqs (12), (43)
     p_obs: RBFLayout  # input |e_i2|, Eq (16)
     p_ctrl: RBFLayout  # input |s_iv|, Eq (47)
 
+    def __post_init__(self):
+        if len(self.f.axes) != 2:
+            raise ValueError("networks.f: must be a tensor grid over (q, dq) (RBFLayout.grid with two ranges)")
+
     def arrays(self):
-        return (self.f.centres, self.f.inv_two_b2, self.g.centres, self.g.inv_two_b2,
+        """The arrays joint_step takes: f as its grid axes (q, dq) and widths, then (centres, widths) of g, p_obs, p_ctrl."""
+        return (self.f.axes[0], self.f.axes[1], self.f.inv_two_b2, self.g.centres, self.g.inv_two_b2,
                 self.p_obs.centres, self.p_obs.inv_two_b2, self.p_ctrl.centres, self.p_ctrl.inv_two_b2)
 
     @property

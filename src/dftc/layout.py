@@ -44,7 +44,8 @@ FP_AMP = 28
 FP_FREQ = 29
 USE_NOMINAL = 30  # 1: f-hat = nominal f_i + RBF; 0: RBF alone
 FVC = 31        # Coulomb regularisation velocity v_c (0: sgn)
-N_PARAMS = 32
+G_NOM = 32      # g_i = 1 / M_i, Eq (5), kept so that the step does not divide by M_i again
+N_PARAMS = 33
 
 # --- state columns (one row per joint module) -----------------------------------
 X1_HAT = 0      # observer state x-hat_i1
@@ -62,7 +63,7 @@ UC = 11         # controller torque before fault compensation, u_ic, of the last
 WEIGHTS = 12    # first RBF weight; see weight_offsets()
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def weight_offsets(kf, kg, kpo, kpc):
     """Start columns of theta_ifo, theta_igo, theta_ipo, theta_if, theta_ig, theta_ip, and the row width."""
     thfo = WEIGHTS

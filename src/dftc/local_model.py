@@ -8,19 +8,19 @@ from . import layout as L
 from .robot.friction import friction_eq63
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def friction(p, q, dq):
     """F_i(q_i, dq_i) of Eqs (63)/(64): viscous + position-dependent + Coulomb."""
     return friction_eq63(p[L.FV], p[L.FC], p[L.FP_AMP], p[L.FP_FREQ], p[L.FVC], q, dq)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def gravity(p, q):
     """G_i(q_i): a revolute joint's own gravity torque is a sinusoid of q_i."""
     return p[L.GRAV_SIN] * np.sin(q) + p[L.GRAV_COS] * np.cos(q) + p[L.GRAV_CONST]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def f_nominal(p, q, dq):
     """f_i = M_i^-1 (-C_i dq_i - G_i - F_i), Eq (5); C_i = 0 since M_i is constant."""
     if p[L.USE_NOMINAL] == 0.0:
@@ -28,13 +28,13 @@ def f_nominal(p, q, dq):
     return -(gravity(p, q) + friction(p, q, dq)) / p[L.M_NOM]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def g_nominal(p):
     """g_i = M_i^-1, Eq (5)."""
-    return 1.0 / p[L.M_NOM]
+    return p[L.G_NOM]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def clip_g(p, g):
     """Keep g-hat inside [G_LO, G_HI] x g_i so that Eq (48) never divides by ~0."""
     gn = g_nominal(p)
@@ -47,7 +47,7 @@ def clip_g(p, g):
     return g
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def g_step_allowed(p, g_raw, step):
     """Projection of an adaptation step on g-hat (Eqs 22, 54): refuse a step that pushes it further out of its band.
 

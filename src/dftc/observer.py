@@ -27,11 +27,11 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
-from .local_model import clip_g, f_nominal, g_nominal, g_step_allowed
+from .local_model import clip_g, g_nominal, g_step_allowed
 from .rbf import dot, rbf_eval
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def observer_estimate(p, x, q, dq, sig_g, kg, thgo):
     """Fault estimate of the current sample: f-hat_ia = g-hat_io^-1 (v_i2sigma + delta-hat_i), Eqs (25)-(26).
 
@@ -47,12 +47,15 @@ def observer_estimate(p, x, q, dq, sig_g, kg, thgo):
     return (v2s + x[L.DELTA_HAT]) / g_hat, v2s, g_hat, g_raw, e2
 
 
-@njit(cache=True)
-def observer_propagate(p, x, q, dq, u, v2s, g_hat, g_raw, e2, sig_f, sig_g, cpo, bpo, sig_po,
+@njit(cache=True, inline="always")
+def observer_propagate(p, x, q, dq, u, v2s, g_hat, g_raw, e2, f_nom, sig_f, sig_g, cpo, bpo, sig_po,
                        kf, kg, kpo, thfo, thgo, thpo, Ts):
-    """Advance the observer state by one sample period Ts (forward Euler), Eqs (8), (9), (17), (21)-(24)."""
+    """Advance the observer state by one sample period Ts (forward Euler), Eqs (8), (9), (17), (21)-(24).
+
+    ``f_nom`` is the module's nominal f_i(q_i, dq_i) of Eq (5) (local_model.f_nominal).
+    """
     e1 = q - x[L.X1_HAT]
-    f_hat = f_nominal(p, q, dq) + dot(x[thfo:thfo + kf], sig_f, kf)
+    f_hat = f_nom + dot(x[thfo:thfo + kf], sig_f, kf)
     rbf_eval(cpo, bpo, abs(e2), 0.0, sig_po)
     v_i = np.sign(e2) * dot(x[thpo:thpo + kpo], sig_po, kpo)          # Eq (17)
     x1 = x[L.X1_HAT] + Ts * (x[L.X2_HAT] + p[L.KAPPA1] * np.sign(e1))  # Eq (8), (9)

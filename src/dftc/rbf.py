@@ -19,6 +19,7 @@ class RBFLayout:
 
     centres: np.ndarray  # (K, D)
     widths: np.ndarray   # (D,)
+    axes: tuple = ()     # the grid's per-dimension centre values (K = product of their sizes)
 
     @property
     def size(self) -> int:
@@ -38,10 +39,10 @@ class RBFLayout:
         widths = np.array(
             [width_factor * ((hi - lo) / (cnt - 1) if cnt > 1 else max(abs(hi), 1.0))
              for lo, hi, cnt in ranges], dtype=np.float64)
-        return cls(np.ascontiguousarray(centres), widths)
+        return cls(np.ascontiguousarray(centres), widths, tuple(np.ascontiguousarray(a) for a in axes))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rbf_eval(centres, inv_two_b2, x0, x1, out):
     """Fill ``out`` with sigma_k(x) for a 1-input (x0) or 2-input (x0, x1) network."""
     K = centres.shape[0]
@@ -55,7 +56,26 @@ def rbf_eval(centres, inv_two_b2, x0, x1, out):
         out[k] = np.exp(-a)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def rbf_eval_grid2(axis0, axis1, inv_two_b2, x0, x1, out):
+    """``rbf_eval`` for a 2-input tensor grid (node k = (a, b), k = a n1 + b), by separability.
+
+    exp(-(d0^2 s0 + d1^2 s1)) = exp(-d0^2 s0) exp(-d1^2 s1): n0 + n1 exponentials instead of
+    n0 n1. The second axis' factors are kept in out[:n1] and the rows filled from the last.
+    """
+    n0 = axis0.shape[0]
+    n1 = axis1.shape[0]
+    for b in range(n1):
+        d1 = x1 - axis1[b]
+        out[b] = np.exp(-(d1 * d1 * inv_two_b2[1]))
+    for a in range(n0 - 1, -1, -1):
+        d0 = x0 - axis0[a]
+        e0 = np.exp(-(d0 * d0 * inv_two_b2[0]))
+        for b in range(n1):
+            out[a * n1 + b] = e0 * out[b]
+
+
+@njit(cache=True, inline="always")
 def dot(w, s, n):
     """Network output theta^T sigma over the first n entries."""
     acc = 0.0

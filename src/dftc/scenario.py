@@ -152,7 +152,8 @@ SIMULATION = {
     "dt": (_num(1e-6, 1e-2), 1e-4),
     "duration": (_num(0.0, 3600.0, lo_open=True), 20.0),
     "control_period": (_num(1e-6, 0.1), 1e-4),
-    "record_every": (_int(1, 1_000_000), 1),
+    "record_every": (_int(1, 1_000_000), None),   # None: the smallest that keeps max_samples
+    "max_samples": (_int(2, 100_000_000), 100_000),
     "integrator": (_choice("rk4"), "rk4"),
     "q0": (_vector, None),
     "dq0": (_vector, None),

@@ -65,6 +65,7 @@ def joint_params(sc: Scenario, plant: Plant, split: list[dict]) -> np.ndarray:
         p[L.COMPENSATE] = 1.0 if ct["compensate"] else 0.0
         p[L.USE_NOMINAL] = 1.0 if ct["nominal_model"] else 0.0
         p[L.M_NOM] = local["M"]
+        p[L.G_NOM] = 1.0 / local["M"]
         p[L.GRAV_SIN], p[L.GRAV_COS], p[L.GRAV_CONST] = local["grav_sin"], local["grav_cos"], local["grav_const"]
         p[L.FV], p[L.FC], p[L.FP_AMP], p[L.FP_FREQ], p[L.FVC] = plant.friction[i]
     return rows
@@ -93,25 +94,34 @@ def initial_states(b: Built) -> np.ndarray:
     return js
 
 
-def simulate(sc: Scenario) -> Trace:
-    """Run one scenario to the end (or to divergence) and return what it recorded."""
-    b = build(sc)
+def record_every(sc: Scenario, n_steps: int, ctrl_every: int) -> int:
+    """Controller samples per recorded sample: the scenario's ``record_every``, or by default the
+    smallest one that records at most ``max_samples`` samples (memory stays bounded)."""
     sim = sc.simulation
-    n = b.plant.n
+    if sim["record_every"] is not None:
+        return int(sim["record_every"])
+    n_samples = (n_steps + ctrl_every - 1) // ctrl_every
+    return max(1, -(-n_samples // sim["max_samples"]))
+
+
+def record_buffers(b: Built, every: int) -> tuple[np.ndarray, np.ndarray]:
+    """(rec_t (N,), rec (14, N, n)) for the loop: 8 (14 n + 1) N bytes, N = ceil(samples / every)."""
     n_samples = (b.n_steps + b.ctrl_every - 1) // b.ctrl_every
-    n_rec = (n_samples + sim["record_every"] - 1) // sim["record_every"]
-    rec_t = np.zeros(n_rec)
-    rec = np.zeros((N_RECORDED, n_rec, n))
-    args = (b.plant.compiled(), b.plant.workspace(), b.plant.friction, local_array(b.local),
-            b.faults.compiled(), b.trajectory, b.params)
-    tail = (b.networks.arrays(), b.q0, b.dq0, sim["dt"])
-    # a zero-step call compiles the loop (or loads it from the disk cache) outside the timing
-    run_loop(*args, initial_states(b), *tail, 0, b.ctrl_every, 1, 1.0, np.zeros(0), np.zeros((N_RECORDED, 0, n)))
-    js = initial_states(b)
-    t0 = time.perf_counter()
-    got, steps, status, bad = run_loop(*args, js, *tail, b.n_steps, b.ctrl_every, sim["record_every"],
-                                       sim["divergence_limit"], rec_t, rec)
-    wall = time.perf_counter() - t0
+    n_rec = (n_samples + every - 1) // every
+    return np.zeros(n_rec), np.zeros((N_RECORDED, n_rec, b.plant.n))
+
+
+def loop_inputs(b: Built) -> tuple:
+    """The arguments of run_loop before the state rows: plant, work, friction, split, faults, reference, params."""
+    return (*b.plant.compiled(), b.plant.workspace(), b.plant.friction, local_array(b.local),
+            b.faults.compiled(b.scenario.simulation["dt"]), b.trajectory, b.params)
+
+
+def make_trace(b: Built, every: int, rec_t, rec, got: int, steps: int, status: int, bad: int,
+               wall: float) -> Trace:
+    """Wrap what the loop recorded (views, no copy) as a Trace, with the divergence message if any."""
+    sc = b.scenario
+    sim = sc.simulation
     message = ""
     if status == DIVERGED:
         tf = steps * sim["dt"]
@@ -121,9 +131,28 @@ def simulate(sc: Scenario) -> Trace:
         message = (f"diverged at t = {tf:.4f} s on joint {bad + 1} "
                    f"(|q| > {sim['divergence_limit']:g} rad or |dq| > {100 * sim['divergence_limit']:g} rad/s, "
                    f"or not finite); {state}; the trace keeps the {got} samples before it")
-    signals = {name: rec[k, :got].copy() for k, name in enumerate(SIGNALS)}
+    signals = {name: rec[k, :got] for k, name in enumerate(SIGNALS)}
     return Trace(scenario=sc.name, dt=sim["dt"], control_period=sim["control_period"],
-                 record_period=sim["control_period"] * sim["record_every"], duration=sim["duration"],
+                 record_period=sim["control_period"] * every, duration=sim["duration"],
                  fault_joints=[f["joint"] for f in sc.faults], fault_onsets=[f["onset"] for f in sc.faults],
-                 t=rec_t[:got].copy(), signals=signals, completed=status != DIVERGED, message=message,
+                 t=rec_t[:got], signals=signals, completed=status != DIVERGED, message=message,
                  wall_time_s=wall, steps=int(steps))
+
+
+def simulate(sc: Scenario) -> Trace:
+    """Run one scenario to the end (or to divergence) and return what it recorded."""
+    b = build(sc)
+    sim = sc.simulation
+    n = b.plant.n
+    every = record_every(sc, b.n_steps, b.ctrl_every)
+    rec_t, rec = record_buffers(b, every)
+    args = loop_inputs(b)
+    tail = (b.networks.arrays(), b.q0, b.dq0, sim["dt"])
+    # a zero-step call compiles the loop (or loads it from the disk cache) outside the timing
+    run_loop(*args, initial_states(b), *tail, 0, b.ctrl_every, 1, 1.0, np.zeros(0), np.zeros((N_RECORDED, 0, n)))
+    js = initial_states(b)
+    t0 = time.perf_counter()
+    got, steps, status, bad = run_loop(*args, js, *tail, b.n_steps, b.ctrl_every, every,
+                                       sim["divergence_limit"], rec_t, rec)
+    wall = time.perf_counter() - t0
+    return make_trace(b, every, rec_t, rec, got, steps, status, bad, wall)

@@ -26,7 +26,7 @@ def pack(joints: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return terms, counts, offsets
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def reference(terms, counts, offsets, i, t):
     """(q_id, dq_id, ddq_id) of joint i at time t."""
     q = offsets[i]

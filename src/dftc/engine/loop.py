@@ -3,7 +3,8 @@
 One function runs the whole time loop in numba. Each controller sample calls
 ``joint_step`` once per joint with that joint's own signals, parameter row and
 state row; the plant is integrated between samples with the torque held
-(zero-order hold), the actuator faults evaluated at every RK4 stage.
+(zero-order hold), the actuator faults evaluated at every RK4 stage of the steps
+from their onset step on (faults.onset_step).
 """
 from __future__ import annotations
 
@@ -13,7 +14,6 @@ from numba import njit
 from .. import layout as L
 from ..faults import add_fault_torques
 from ..joint import joint_step
-from ..robot.friction import COULOMB, COULOMB_VEL, POS_AMP, POS_FREQ, VISCOUS, friction_eq63
 from ..robot.plant import accelerations
 from ..trajectory import reference
 
@@ -24,30 +24,30 @@ N_RECORDED = 14
 OK, DIVERGED = 0, 1
 
 
-@njit(cache=True)
-def _derivative(plant, work, friction, faults, t, q, dq, u, tau, ddq):
+@njit(cache=True, inline="always")
+def _derivative(plant_cf, plant_chain, work, friction, faults, step, t, q, dq, u, tau, ddq):
     for i in range(q.shape[0]):
         tau[i] = u[i]
-    add_fault_torques(faults, t, q, dq, tau)
-    accelerations(plant, work, friction, q, dq, tau, ddq)
+    add_fault_torques(faults, step, t, q, dq, tau)
+    accelerations(plant_cf, plant_chain, work, friction, q, dq, tau, ddq)
 
 
 @njit(cache=True)
-def run_loop(plant, work, friction, local, faults, traj, jp, js, networks, q0, dq0,
+def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js, networks, q0, dq0,
              dt, n_steps, ctrl_every, rec_every, div_limit, rec_t, rec):
     """Run n_steps plant steps of size dt; returns (n_recorded, steps_done, status, bad_joint).
 
-    ``plant`` and ``faults`` are the tuples of Plant.compiled() / FaultTable.compiled(), ``work``
+    ``(plant_cf, plant_chain)`` is Plant.compiled(), ``faults`` FaultTable.compiled(dt), ``work``
     Plant.workspace(); ``local`` (n, 4) the plant's local split of Eq (2) (M_i, and G_i(q_i) =
     a sin q_i + b cos q_i + c); ``traj`` = (terms, counts, offsets); ``networks`` = the RBF layouts
     of every joint module; ``jp``, ``js`` the parameter and state rows (one per joint);
     ``rec`` (14, N, n) is filled.
     """
     terms, counts, offsets = traj
-    cf, bf, cg, bg, cpo, bpo, cpc, bpc = networks
+    fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc = networks
     n = q0.shape[0]
     Ts = dt * ctrl_every
-    scratch = np.zeros(cf.shape[0] + cg.shape[0] + cpo.shape[0] + cpc.shape[0])
+    scratch = np.zeros(fq.shape[0] * fdq.shape[0] + cg.shape[0] + cpo.shape[0] + cpc.shape[0])
     q = q0.copy()
     dq = dq0.copy()
     u = np.zeros(n)
@@ -67,29 +67,29 @@ def run_loop(plant, work, friction, local, faults, traj, jp, js, networks, q0, d
                 qd, dqd, ddqd = reference(terms, counts, offsets, i, t)
                 qd_now[i] = qd
                 u[i] = joint_step(jp[i], js[i], q[i], dq[i], qd, dqd, ddqd,
-                                  cf, bf, cg, bg, cpo, bpo, cpc, bpc, scratch, Ts)
+                                  fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, scratch, Ts)
             record = sample % rec_every == 0 and n_rec < rec_t.shape[0]
             sample += 1
         # RK4 with the torque held over the step; stage 1 is also what a recorded sample needs
-        _derivative(plant, work, friction, faults, t, q, dq, u, tau, k1v)
+        _derivative(plant_cf, plant_chain, work, friction, faults, k, t, q, dq, u, tau, k1v)
         if record:
-            _record(friction, local, js, q, dq, qd_now, u, tau, k1v, rec, n_rec)
+            _record(local, js, q, dq, qd_now, u, tau, work[work.shape[0] - n:], k1v, rec, n_rec)
             rec_t[n_rec] = t
             n_rec += 1
         for i in range(n):
             qs[i] = q[i] + 0.5 * dt * dq[i]
             dqs[i] = dq[i] + 0.5 * dt * k1v[i]
-        _derivative(plant, work, friction, faults, t + 0.5 * dt, qs, dqs, u, tau, k2v)
+        _derivative(plant_cf, plant_chain, work, friction, faults, k, t + 0.5 * dt, qs, dqs, u, tau, k2v)
         for i in range(n):
             k2q[i] = dqs[i]
             qs[i] = q[i] + 0.5 * dt * k2q[i]
             dqs[i] = dq[i] + 0.5 * dt * k2v[i]
-        _derivative(plant, work, friction, faults, t + 0.5 * dt, qs, dqs, u, tau, k3v)
+        _derivative(plant_cf, plant_chain, work, friction, faults, k, t + 0.5 * dt, qs, dqs, u, tau, k3v)
         for i in range(n):
             k3q[i] = dqs[i]
             qs[i] = q[i] + dt * k3q[i]
             dqs[i] = dq[i] + dt * k3v[i]
-        _derivative(plant, work, friction, faults, t + dt, qs, dqs, u, tau, k4v)
+        _derivative(plant_cf, plant_chain, work, friction, faults, k, t + dt, qs, dqs, u, tau, k4v)
         for i in range(n):
             k4q[i] = dqs[i]
             q[i] += dt / 6.0 * (dq[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i])
@@ -101,8 +101,9 @@ def run_loop(plant, work, friction, local, faults, traj, jp, js, networks, q0, d
 
 
 @njit(cache=True)
-def _record(friction, local, js, q, dq, qd, u, tau, ddq, rec, r):
-    """Store one sample; ``tau`` = u + f_a and ``ddq`` the actual acceleration at this sample.
+def _record(local, js, q, dq, qd, u, tau, net, ddq, rec, r):
+    """Store one sample; ``tau`` = u + f_a, ``net`` = tau - F(q, dq) as ``accelerations`` left it
+    for this state, and ``ddq`` the actual acceleration at this sample.
 
     The coupling Z_i of Eq (2) follows from the actual acceleration and the plant's own local
     split: M_i ddq_i + G_i(q_i) + F_i + Z_i = u_i + f_ia (C_i = 0).
@@ -110,8 +111,6 @@ def _record(friction, local, js, q, dq, qd, u, tau, ddq, rec, r):
     n = q.shape[0]
     for i in range(n):
         x = js[i]
-        fr = friction_eq63(friction[i, VISCOUS], friction[i, COULOMB], friction[i, POS_AMP],
-                           friction[i, POS_FREQ], friction[i, COULOMB_VEL], q[i], dq[i])
         g_i = local[i, 1] * np.sin(q[i]) + local[i, 2] * np.cos(q[i]) + local[i, 3]
         rec[R_Q, r, i] = q[i]
         rec[R_QD, r, i] = qd[i]
@@ -119,7 +118,7 @@ def _record(friction, local, js, q, dq, qd, u, tau, ddq, rec, r):
         rec[R_U, r, i] = u[i]
         rec[R_FA, r, i] = tau[i] - u[i]
         rec[R_FAHAT, r, i] = x[L.FA_HAT]
-        rec[R_Z, r, i] = tau[i] - fr - local[i, 0] * ddq[i] - g_i
+        rec[R_Z, r, i] = net[i] - local[i, 0] * ddq[i] - g_i
         rec[R_X1, r, i] = x[L.X1_HAT]
         rec[R_X2, r, i] = x[L.X2_HAT]
         rec[R_DELTA, r, i] = x[L.DELTA_HAT]

@@ -129,7 +129,7 @@ def two_link_G(params, q, G_out):
     G_out[1] = -m2 * lc2 * g * s12
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def two_link_forward_dynamics(params, q, dq, tau, ddq_out):
     """q̈ = M(q)^{-1} (tau − C(q, q̇) q̇ − G(q)) of Eq (1) without friction (explicit 2x2 inverse)."""
     m1 = params[0]

@@ -1,10 +1,11 @@
 """The plant of Eq (1) with friction, as one compiled interface over every model kind.
 
-A plant is passed into the compiled loop as a tuple
-``(kind, cf_params, R0, p0, axis, mass, com, inertia, gravity)``: ``kind`` 0 is
-the closed-form 2-link arm (``cf_params`` used), 1 a serial chain (the chain
-arrays used). Both kinds carry their chain arrays, which give the local split
-of Eq (2) for any model.
+A plant enters the compiled loop as two arguments ``(cf_params, chain)``:
+the closed-form 2-link arm passes ``chain = None``, a serial chain passes the
+tuple ``(R0, p0, axis, mass, com, inertia, gravity)``. numba prunes the
+``chain is None`` test at compile time, so each kind gets its own machine code
+without a run-time branch. Both kinds carry their chain arrays, which give the
+local split of Eq (2) for any model.
 """
 from __future__ import annotations
 
@@ -37,11 +38,15 @@ class Plant:
         return self.chain.n
 
     def compiled(self) -> tuple:
+        """``(cf_params, chain)`` for ``accelerations``: chain is None for the closed-form kind."""
+        if self.kind == CLOSED_FORM_2LINK:
+            return (self.cf_params, None)
         a = self.chain.arrays()
-        return (self.kind, self.cf_params, a.R0, a.p0, a.axis, a.mass, a.com, a.inertia, a.gravity)
+        return (self.cf_params, (a.R0, a.p0, a.axis, a.mass, a.com, a.inertia, a.gravity))
 
     def workspace(self) -> np.ndarray:
-        """Work array for ``accelerations``: the chain kernels' workspace plus n for the net torque."""
+        """Work array for ``accelerations``: the chain kernels' workspace plus, in its last n entries,
+        the net torque tau - F(q, dq) of the latest call (read back when a sample is recorded)."""
         return np.zeros(workspace_size(self.n) + self.n)
 
     def local_split(self) -> list[dict]:
@@ -88,16 +93,19 @@ def build_plant(model: str, friction: np.ndarray) -> Plant:
     raise ValueError(f"robot.model: unknown model {model!r}")
 
 
-@njit(cache=True)
-def accelerations(plant, work, friction, q, dq, tau, ddq):
-    """ddq = M^-1 (tau - F(q, dq) - C dq - G), Eq (1); tau is the torque the actuators deliver."""
+@njit(cache=True, inline="always")
+def accelerations(cf_params, chain, work, friction, q, dq, tau, ddq):
+    """ddq = M^-1 (tau - F(q, dq) - C dq - G), Eq (1); tau is the torque the actuators deliver.
+
+    ``(cf_params, chain)`` is Plant.compiled(); ``chain is None`` selects the closed form.
+    """
     n = q.shape[0]
     net = work[-n:]
     for i in range(n):
         net[i] = tau[i] - friction_eq63(friction[i, VISCOUS], friction[i, COULOMB], friction[i, POS_AMP],
                                         friction[i, POS_FREQ], friction[i, COULOMB_VEL], q[i], dq[i])
-    if plant[0] == CLOSED_FORM_2LINK:
-        two_link_forward_dynamics(plant[1], q, dq, net, ddq)
+    if chain is None:
+        two_link_forward_dynamics(cf_params, q, dq, net, ddq)
     else:
-        forward_dynamics(plant[2], plant[3], plant[4], plant[5], plant[6], plant[7], plant[8],
+        forward_dynamics(chain[0], chain[1], chain[2], chain[3], chain[4], chain[5], chain[6],
                          q, dq, net, ddq, work[:-n])

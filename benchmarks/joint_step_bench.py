@@ -1,0 +1,70 @@
+"""One joint module's step (observer + controller), as a module's processor would run it.
+
+The signals of joint 1 recorded in a configuration A run (q, dq and its reference) are replayed
+through ``joint_step``: compiled, inside one numba loop (``joint_step_us_compiled``), and through
+the public Python API ``JointModule.step`` (``joint_step_us_python``). Because a module sees only
+its own signals, the replay must reproduce the recorded torque exactly (``max_abs_u_difference``).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numba import njit
+
+from dftc import scenario, sim
+from dftc.joint import JointModule, joint_step
+from dftc.trajectory import reference
+
+
+@njit(cache=True)
+def _replay(p, x, q, dq, qd, dqd, ddqd, fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, scratch, Ts, u):
+    for k in range(q.shape[0]):
+        u[k] = joint_step(p, x, q[k], dq[k], qd[k], dqd[k], ddqd[k],
+                          fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, scratch, Ts)
+
+
+def signals(duration: float = 2.0, joint: int = 0):
+    """Recorded local signals of one joint of configuration A, with the reference at each sample."""
+    sc = scenario.shipped("paper_config_a").with_simulation(duration=duration)
+    tr = sim.simulate(sc)
+    b = sim.build(sc)
+    terms, counts, offsets = b.trajectory
+    ref = np.array([reference(terms, counts, offsets, joint, t) for t in tr.t])
+    return b, tr, (np.ascontiguousarray(tr.q[:, joint]), np.ascontiguousarray(tr.dq[:, joint]),
+                   np.ascontiguousarray(ref[:, 0]), np.ascontiguousarray(ref[:, 1]),
+                   np.ascontiguousarray(ref[:, 2]))
+
+
+def measure(duration: float = 2.0, joint: int = 0, repeat: int = 3) -> dict:
+    b, tr, (q, dq, qd, dqd, ddqd) = signals(duration, joint)
+    Ts = b.scenario.simulation["control_period"]
+    nets = b.networks
+    arrays = nets.arrays()
+    u = np.zeros_like(q)
+    best_c = np.inf
+    for _ in range(repeat + 1):          # the first call compiles or loads from the cache
+        x = sim.initial_states(b)[joint].copy()
+        t0 = time.perf_counter()
+        _replay(b.params[joint], x, q, dq, qd, dqd, ddqd, *arrays, np.zeros(nets.scratch_width), Ts, u)
+        best_c = min(best_c, time.perf_counter() - t0)
+    diff_c = float(np.max(np.abs(u - tr.u[:, joint])))
+    n_py = min(len(q), 20000)
+    best_p = np.inf
+    for _ in range(repeat):
+        jm = JointModule(b.params[joint], nets, Ts)
+        jm.reset(q[0], dq[0])
+        up = np.zeros(n_py)
+        t0 = time.perf_counter()
+        for k in range(n_py):
+            up[k] = jm.step(q[k], dq[k], qd[k], dqd[k], ddqd[k])
+        best_p = min(best_p, time.perf_counter() - t0)
+    diff_p = float(np.max(np.abs(up - tr.u[:n_py, joint])))
+    return {"joint_step_us_compiled": best_c / len(q) * 1e6, "joint_step_us_python": best_p / n_py * 1e6,
+            "replayed_samples": int(len(q)), "max_abs_u_difference_compiled": diff_c,
+            "max_abs_u_difference_python": diff_p}
+
+
+if __name__ == "__main__":
+    for k, v in measure().items():
+        print(k, v)

@@ -1,0 +1,100 @@
+"""Campaigns: many scenarios of one arm in one compiled call, parallel over the cores.
+
+``simulate_many(scenarios)`` runs scenarios that share the robot model, the RBF layouts and
+the time grid (dt, duration, control period, recording), and may differ in everything else:
+faults, trajectories, gains, friction, initial state, divergence limit. Each returned Trace is
+bit-identical to ``sim.simulate`` of the same scenario.
+"""
+from __future__ import annotations
+
+import time
+
+import numba
+import numpy as np
+
+from .engine.batch import run_batch
+from .engine.loop import N_RECORDED
+from .faults import FaultTable
+from .robot.plant import local_array
+from .scenario import Scenario
+from .sim import build, initial_states, make_trace, record_every
+from .trace import Trace
+
+SHARED_SIMULATION = ("dt", "duration", "control_period", "record_every", "max_samples", "integrator")
+
+
+class BatchError(ValueError):
+    """Scenarios that cannot share one batch; the message names the field."""
+
+
+def _check_compatible(scenarios: list[Scenario]) -> None:
+    if not scenarios:
+        raise BatchError("scenarios: expected at least one scenario")
+    first = scenarios[0]
+    for k, sc in enumerate(scenarios[1:], start=1):
+        if sc.robot != first.robot:
+            raise BatchError(f"scenarios[{k}].robot.model: must equal the first scenario's "
+                             f"{first.robot!r} in one batch, got {sc.robot!r}")
+        if sc.networks != first.networks:
+            raise BatchError(f"scenarios[{k}].networks: must equal the first scenario's in one batch")
+        for key in SHARED_SIMULATION:
+            if sc.simulation[key] != first.simulation[key]:
+                raise BatchError(f"scenarios[{k}].simulation.{key}: must equal the first scenario's "
+                                 f"{first.simulation[key]!r} in one batch, got {sc.simulation[key]!r}")
+
+
+def _stack_trajectories(built) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    K = max(b.trajectory[0].shape[1] for b in built)
+    n = built[0].plant.n
+    terms = np.zeros((len(built), n, K, 3))
+    for r, b in enumerate(built):
+        terms[r, :, :b.trajectory[0].shape[1]] = b.trajectory[0]
+    counts = np.stack([b.trajectory[1] for b in built])
+    offsets = np.stack([b.trajectory[2] for b in built])
+    return terms, counts, offsets
+
+
+def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list[Trace]:
+    """Run every scenario in one compiled call on ``threads`` cores (default: all numba may use).
+
+    Each Trace's ``wall_time_s`` is its share of the call's wall time (wall time / B).
+    """
+    _check_compatible(scenarios)
+    built = [build(sc) for sc in scenarios]
+    b0 = built[0]
+    B, n = len(built), b0.plant.n
+    every = record_every(b0.scenario, b0.n_steps, b0.ctrl_every)
+    n_samples = (b0.n_steps + b0.ctrl_every - 1) // b0.ctrl_every
+    n_rec = (n_samples + every - 1) // every
+    rec_t = np.zeros((B, n_rec))
+    rec = np.zeros((B, N_RECORDED, n_rec, n))
+    faults = FaultTable.from_scenario([f for b in built for f in b.scenario.faults],
+                                      [p for b in built for p in b.scenario.programs])
+    fault_start = np.zeros(B + 1, dtype=np.int64)
+    np.cumsum([len(b.scenario.faults) for b in built], out=fault_start[1:])
+    terms, counts, offsets = _stack_trajectories(built)
+    cf, chain = b0.plant.compiled()
+    work = np.stack([b.plant.workspace() for b in built])
+    friction = np.stack([b.plant.friction for b in built])
+    jp = np.stack([b.params for b in built])
+    q0 = np.stack([b.q0 for b in built])
+    dq0 = np.stack([b.dq0 for b in built])
+    div = np.array([b.scenario.simulation["divergence_limit"] for b in built], dtype=np.float64)
+    networks = b0.networks.arrays()
+    out = np.zeros((B, 4), dtype=np.int64)
+    dt = b0.scenario.simulation["dt"]
+    head = (cf, chain, work, friction, local_array(b0.local), faults.compiled(dt), fault_start,
+            terms, counts, offsets, jp)
+    previous = numba.get_num_threads()
+    numba.set_num_threads(threads or previous)
+    try:
+        # a zero-step call compiles (or loads from the disk cache) outside the timing
+        run_batch(*head, np.stack([initial_states(b) for b in built]), networks, q0, dq0, dt, 0, b0.ctrl_every,
+                  1, div, rec_t[:, :0], rec[:, :, :0], out)
+        js = np.stack([initial_states(b) for b in built])
+        t0 = time.perf_counter()
+        run_batch(*head, js, networks, q0, dq0, dt, b0.n_steps, b0.ctrl_every, every, div, rec_t, rec, out)
+        wall = time.perf_counter() - t0
+    finally:
+        numba.set_num_threads(previous)
+    return [make_trace(b, every, rec_t[r], rec[r], *(int(v) for v in out[r]), wall / B) for r, b in enumerate(built)]
