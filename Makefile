@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
 
-.PHONY: reproduce test docs bench clean
+.PHONY: reproduce test docs configurations bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -28,6 +28,10 @@ test: $(VENV)/.installed-test
 # regenerate docs/REPRODUCTION.md and docs/figures/ from the current code
 docs: $(VENV)/.installed
 	$(BIN)/dftc reproduce --out $(OUT) --docs docs
+
+# the paper's parameters on every shipped arm -> docs/CONFIGURATIONS.md
+configurations: $(VENV)/.installed
+	$(BIN)/dftc configurations --out $(OUT)/configurations --docs docs
 
 clean:
 	rm -rf $(OUT) .pytest_cache

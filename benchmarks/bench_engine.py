@@ -19,6 +19,8 @@ configuration A (plant + 2 observers + 2 controllers) at dt = control period = 1
 - joint_step_us_compiled / joint_step_us_python: one joint module's observer + controller step
   (benchmarks/joint_step_bench.py).
 - batch: 16 scenarios (different faults) in one compiled call on 1 and 2 threads, and one by one.
+- scaling: µs per step of arms with 2 to 12 joints (benchmarks/bench_scaling.py), and the
+  real-time factor of the shipped 6-DOF modular arm.
 - peak_mem_600s_mb: peak resident memory of a process that runs 600 s with default recording.
 - compile_s_first / compile_s_cached: wall time of a new process that imports dftc and runs a
   0.01 s scenario, with an empty numba cache, then with the cache filled.
@@ -203,6 +205,11 @@ def memory() -> dict:
             "mem_600s_record_buffer_mb": 8 * (14 * n + 1) * long["samples"] / 2**20}
 
 
+def scaling() -> dict:
+    import bench_scaling
+    return bench_scaling.measure()
+
+
 def compile_times() -> dict:
     with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
         env = dict(os.environ, DFTC_CACHE_DIR=cache)
@@ -218,14 +225,15 @@ def compile_times() -> dict:
 
 GOALS = [("numpy_over_dftc_paired_median", ">=", 200.0), ("dftc_over_mujoco_euler_paired_median", "<=", 1.0),
          ("joint_step_us_compiled", "<=", 0.5), ("batch_speedup_2cores", ">=", 1.8),
-         ("peak_mem_600s_mb", "<", 200.0)]
+         ("peak_mem_600s_mb", "<", 200.0), ("scaling_loglog_slope_n4_12", "<=", 2.0),
+         ("modular_6dof_real_time_factor", ">", 20.0)]
 
 
 def main() -> int:
     import numba
     res = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0], "numpy": np.__version__,
                        "numba": numba.__version__}}
-    for part in (closed_loop, references, uncompiled, joint_step, batch, memory, compile_times):
+    for part in (closed_loop, references, uncompiled, joint_step, batch, scaling, memory, compile_times):
         t0 = time.perf_counter()
         res.update(part())
         print(f"{part.__name__}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
@@ -264,6 +272,10 @@ def readme_block(r: dict) -> str:
         f"- a 600 s run at dt = 1e-4 s with the default recording peaks at {r['peak_mem_600s_mb']:.0f} MiB resident "
         f"(`peak_mem_600s_mb`); the same process after a 0.01 s run holds {r['peak_mem_0.01s_mb']:.0f} MiB "
         "(Python, numpy, numba, the compiled code);",
+        f"- cost against the number of joints n (arms from modules): "
+        + ", ".join(f"{n}: {v:.1f}" for n, v in r["scaling_us_per_step"].items())
+        + f" µs per step; log-log slope {r['scaling_loglog_slope_n4_12']:.2f} from 4 to 12 joints; the 6-DOF "
+        f"modular arm runs {r['modular_6dof_real_time_factor']:.1f}× faster than real time on one core;",
         f"- compiling: {r['compile_s_first']:.1f} s for a short run in a new process with an empty cache "
         f"(`compile_s_first`), {r['compile_s_cached']:.1f} s in the next process (`compile_s_cached`), "
         "both process wall times with the imports.",
@@ -282,7 +294,7 @@ def update_readme(r: dict) -> None:
 
 
 def eval_goal(x, op, v):
-    return {"<=": x <= v, ">=": x >= v, "<": x < v}[op]
+    return {"<=": x <= v, ">=": x >= v, "<": x < v, ">": x > v}[op]
 
 
 def markdown(r: dict) -> str:
@@ -337,6 +349,15 @@ def markdown(r: dict) -> str:
         f"(`batch_speedup_2cores`, median of the back-to-back pairs): {r['batch_speedup_2cores']:.2f} "
         f"(best over best: {r['batch_speedup_2cores_best_over_best']:.2f}); over one by one: "
         f"{r['batch_speedup_over_one_by_one']:.2f}.", "",
+        "## Cost against the number of joints", "",
+        "Arms of n joints assembled from modules (benchmarks/bench_scaling.py), the paper's controller on every "
+        "joint, 1 s simulated, best of 3:", "",
+        "| joints | " + " | ".join(r["scaling_us_per_step"]) + " |",
+        "|---|" + "---|" * len(r["scaling_us_per_step"]),
+        "| µs per step | " + " | ".join(f"{v:.2f}" for v in r["scaling_us_per_step"].values()) + " |", "",
+        f"Log-log slope from 4 to 12 joints: {r['scaling_loglog_slope_n4_12']:.2f} (2 would be n²). The shipped "
+        f"6-DOF modular arm (modular_6dof, 10 s) runs {r['modular_6dof_real_time_factor']:.1f}× faster than real "
+        "time on one core.", "",
         "## Memory and first-run cost", "",
         "| | value |", "|---|---|",
         f"| peak resident memory, 600 s run at dt = 1e-4, default recording [MiB] | {r['peak_mem_600s_mb']:.0f} |",

@@ -7,11 +7,15 @@ import pytest
 
 pin = pytest.importorskip("pinocchio")
 
+import dataclasses  # noqa: E402
+
 from dftc.robot.chain import (  # noqa: E402
     Chain,
+    ChainArrays,
     Link,
     coriolis_matrix,
     forward_dynamics,
+    forward_dynamics_crba,
     gravity_vector,
     kinetic_energy,
     mass_matrix,
@@ -59,13 +63,31 @@ def random_chain(n: int, seed: int) -> Chain:
     return Chain(links=links, gravity=g, name=f"random{n}")
 
 
-SEEDS = {"config_a": 101, "config_b": 102, "random3": 103, "random7": 104}
+def with_armature(chain: Chain, seed: int) -> Chain:
+    """The chain with a random armature on every joint, of the order of the link inertias."""
+    rng = np.random.default_rng(seed)
+    links = tuple(
+        dataclasses.replace(lk, armature=float(rng.uniform(0.005, 0.5))) for lk in chain.links
+    )
+    return Chain(links=links, gravity=chain.gravity, name=chain.name + "_armature")
+
+
+SEEDS = {
+    "config_a": 101,
+    "config_b": 102,
+    "random3": 103,
+    "random7": 104,
+    "config_b_armature": 105,
+    "random7_armature": 106,
+}
 
 CHAINS = {
     "config_a": config_a_chain,
     "config_b": config_b_chain,
     "random3": lambda: random_chain(3, seed=3),
     "random7": lambda: random_chain(7, seed=7),
+    "config_b_armature": lambda: with_armature(config_b_chain(), seed=1),
+    "random7_armature": lambda: with_armature(random_chain(7, seed=7), seed=2),
 }
 
 
@@ -94,23 +116,24 @@ def test_against_pinocchio(name):
     model = to_pinocchio(chain)
     data = model.createData()
     assert model.nq == n and model.nv == n
+    np.testing.assert_array_equal(model.armature, A.armature)
     work = np.zeros(workspace_size(n))
     tau = np.empty(n)
     M = np.empty((n, n))
     ddq_out = np.empty(n)
     G = np.empty(n)
     for q, dq, ddq, u in states(n, seed=SEEDS[name]):
-        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, q, dq, ddq, tau, work)
+        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, A.armature, q, dq, ddq, tau, work)
         assert relerr(tau, pin.rnea(model, data, q, dq, ddq)) <= RTOL
 
-        mass_matrix(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, q, M, work)
+        mass_matrix(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.armature, q, M, work)
         Mp = np.triu(pin.crba(model, data, q))
         Mp = Mp + np.triu(Mp, 1).T
         assert relerr(M, Mp) <= RTOL
         assert np.array_equal(M, M.T)
 
         forward_dynamics(
-            A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, q, dq, u, ddq_out, work
+            A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, A.armature, q, dq, u, ddq_out, work
         )
         assert relerr(ddq_out, pin.aba(model, data, q, dq, u)) <= RTOL
 
@@ -129,14 +152,14 @@ def test_zero_gravity_matches_pinocchio(name):
     work = np.zeros(workspace_size(n))
     tau = np.empty(n)
     for q, dq, ddq, _ in states(n, seed=11, count=5):
-        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, np.zeros(3), q, dq, ddq, tau, work)
+        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, np.zeros(3), A.armature, q, dq, ddq, tau, work)
         assert relerr(tau, pin.rnea(model, data, q, dq, ddq)) <= RTOL
 
 
 def _mass(A, q, work):
     n = q.shape[0]
     M = np.empty((n, n))
-    mass_matrix(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, q, M, work)
+    mass_matrix(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.armature, q, M, work)
     return M
 
 
@@ -157,8 +180,8 @@ def test_coriolis_matrix_properties(chain_factory):
     for q, dq, _, _ in states(n, seed=21, count=10):
         coriolis_matrix(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, q, dq, C, work)
         # C dq is the velocity part of RNEA (no gravity)
-        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, np.zeros(3), q, dq, zeros, t_vel, work)
-        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, np.zeros(3), q, zeros, zeros, t_static, work)
+        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, np.zeros(3), A.armature, q, dq, zeros, t_vel, work)
+        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, np.zeros(3), A.armature, q, zeros, zeros, t_static, work)
         assert relerr(C @ dq, t_vel - t_static) <= RTOL
         # analytic dM/dq_k against central differences of the CRBA
         mass_matrix_derivatives(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, q, dM, work)
@@ -178,7 +201,81 @@ def test_coriolis_matrix_properties(chain_factory):
 
 
 
-@pytest.mark.parametrize("chain_factory", [config_a_chain, config_b_chain], ids=["config_a", "config_b"])
+@pytest.mark.parametrize("n", range(1, 13))
+@pytest.mark.parametrize("armature", [False, True], ids=["no_armature", "armature"])
+def test_aba_against_pinocchio_and_crba(n, armature):
+    """The O(n) ABA against Pinocchio's aba and against CRBA + Cholesky, n = 1..12."""
+    chain = random_chain(n, seed=1000 + n)
+    if armature:
+        chain = with_armature(chain, seed=2000 + n)
+    A = chain.arrays()
+    assert np.all(A.armature > 0.0) if armature else np.all(A.armature == 0.0)
+    model = to_pinocchio(chain)
+    data = model.createData()
+    work = np.zeros(workspace_size(n))
+    ddq = np.empty(n)
+    ddq_crba = np.empty(n)
+    tau = np.empty(n)
+    M = np.empty((n, n))
+    for q, dq, acc, u in states(n, seed=3000 + n, count=10):
+        forward_dynamics(*A, q, dq, u, ddq, work)
+        forward_dynamics_crba(*A, q, dq, u, ddq_crba, work)
+        ref = pin.aba(model, data, q, dq, u)
+        assert relerr(ddq, ref) <= RTOL
+        assert relerr(ddq_crba, ref) <= RTOL
+        assert relerr(ddq, ddq_crba) <= RTOL
+        # the same armature in the other kernels
+        mass_matrix(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.armature, q, M, work)
+        Mp = np.triu(pin.crba(model, data, q))
+        assert relerr(M, Mp + np.triu(Mp, 1).T) <= RTOL
+        rnea(*A, q, dq, acc, tau, work)
+        assert relerr(tau, pin.rnea(model, data, q, dq, acc)) <= RTOL
+        # inverse of the forward dynamics
+        rnea(*A, q, dq, ddq, tau, work)
+        assert relerr(tau, u) <= RTOL
+
+
+def test_forward_dynamics_rejects_a_non_finite_configuration():
+    A = random_chain(3, seed=3).arrays()
+    work = np.zeros(workspace_size(3))
+    q = np.array([0.1, np.nan, 0.3])
+    with pytest.raises(ValueError, match="not positive definite"):
+        forward_dynamics(*A, q, np.zeros(3), np.zeros(3), np.empty(3), work)
+
+
+def test_armature_enters_the_diagonal_of_the_mass_matrix():
+    chain = with_armature(random_chain(5, seed=5), seed=9)
+    bare = Chain(
+        links=tuple(dataclasses.replace(lk, armature=0.0) for lk in chain.links),
+        gravity=chain.gravity,
+    )
+    A, A0 = chain.arrays(), bare.arrays()
+    n = chain.n
+    work = np.zeros(workspace_size(n))
+    zeros = np.zeros(n)
+    t_acc, t_free = np.empty(n), np.empty(n)
+    for q, dq, ddq, _ in states(n, seed=31, count=5):
+        M = _mass(A, q, work)
+        np.testing.assert_array_equal(M, _mass(A0, q, work) + np.diag(A.armature))
+        # the torque of an acceleration is (M + diag(armature)) ddq
+        rnea(*A, q, dq, ddq, t_acc, work)
+        rnea(*A, q, dq, zeros, t_free, work)
+        assert relerr(t_acc - t_free, M @ ddq) <= RTOL
+        # ½ armature_i dq_i² in the kinetic energy
+        extra = 0.5 * float(np.sum(A.armature * dq * dq))
+        assert kinetic_energy(A, q, dq) == pytest.approx(kinetic_energy(A0, q, dq) + extra, rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    "chain_factory",
+    [
+        config_a_chain,
+        config_b_chain,
+        lambda: with_armature(config_b_chain(), seed=4),
+        lambda: with_armature(random_chain(5, seed=50), seed=5),
+    ],
+    ids=["config_a", "config_b", "config_b_armature", "random5_armature"],
+)
 def test_energy_conservation(chain_factory):
     chain = chain_factory()
     A = chain.arrays()
@@ -189,7 +286,7 @@ def test_energy_conservation(chain_factory):
 
     def f(x):
         forward_dynamics(
-            A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, x[:n], x[n:], tau, ddq, work
+            A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, A.armature, x[:n], x[n:], tau, ddq, work
         )
         return np.concatenate((x[n:], ddq))
 
@@ -248,6 +345,18 @@ def test_link_normalises_axis():
     np.testing.assert_allclose(link.axis, [0.0, 0.0, 1.0])
 
 
+def test_link_armature_defaults_to_zero_and_is_carried_last():
+    assert Link(**_link_kwargs()).armature == 0.0
+    link = Link(**_link_kwargs(armature=np.float32(0.25)))
+    assert type(link.armature) is float and link.armature == 0.25
+    A = Chain(links=(Link(**_link_kwargs()), link)).arrays()
+    assert ChainArrays._fields == (
+        "R0", "p0", "axis", "mass", "com", "inertia", "gravity", "armature"
+    )
+    np.testing.assert_array_equal(A.armature, [0.0, 0.25])
+    assert A.armature.dtype == np.float64 and A.armature.flags.c_contiguous
+
+
 @pytest.mark.parametrize(
     "overrides, field",
     [
@@ -259,6 +368,10 @@ def test_link_normalises_axis():
         (dict(inertia=np.array([[0.01, 0.001, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]])), "inertia"),
         (dict(axis=np.zeros(3)), "axis"),
         (dict(com=np.zeros(2)), "com"),
+        (dict(armature=-1e-3), "armature"),
+        (dict(armature=np.inf), "armature"),
+        (dict(armature=np.nan), "armature"),
+        (dict(armature="heavy"), "armature"),
     ],
 )
 def test_link_validation(overrides, field):

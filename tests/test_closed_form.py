@@ -89,10 +89,10 @@ def test_matches_chain():
     zeros = np.zeros(2)
     for q, dq, u in random_states(20, seed=2):
         M, C, G = closed_form(p, q, dq)
-        mass_matrix(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, q, Mc, work)
+        mass_matrix(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.armature, q, Mc, work)
         gravity_vector(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, q, Gc, work)
-        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, np.zeros(3), q, dq, zeros, t_vel, work)
-        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, np.zeros(3), q, zeros, zeros, t_static, work)
+        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, np.zeros(3), A.armature, q, dq, zeros, t_vel, work)
+        rnea(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, np.zeros(3), A.armature, q, zeros, zeros, t_static, work)
         coriolis_matrix(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, q, dq, Cc, work)
         np.testing.assert_allclose(M, Mc, rtol=0, atol=1e-12)
         np.testing.assert_allclose(G, Gc, rtol=0, atol=1e-12)
@@ -102,7 +102,7 @@ def test_matches_chain():
         ddq = np.empty(2)
         ddq_c = np.empty(2)
         two_link_forward_dynamics(p, q, dq, u, ddq)
-        forward_dynamics(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, q, dq, u, ddq_c, work)
+        forward_dynamics(A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, A.armature, q, dq, u, ddq_c, work)
         np.testing.assert_allclose(ddq, ddq_c, rtol=1e-11, atol=1e-11)
         # potential energies agree up to a constant (the chain's is zero at the base)
         assert abs(two_link_potential_energy(p, q) - potential_energy(A, q)) <= 1e-12
@@ -177,7 +177,7 @@ def test_energy_conservation_chain_config_a():
 
     def f(x):
         forward_dynamics(
-            A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, x[:2], x[2:], tau, ddq, work
+            A.R0, A.p0, A.axis, A.mass, A.com, A.inertia, A.gravity, A.armature, x[:2], x[2:], tau, ddq, work
         )
         return np.concatenate((x[2:], ddq))
 

@@ -197,7 +197,7 @@ REJECTIONS = [
     # missing required fields
     ("missing-name", _delete(("name",)), ["name", "required"]),
     ("missing-robot", _delete(("robot",)), ["robot", "required"]),
-    ("missing-robot-model", _delete(("robot", "model")), ["robot.model", "required"]),
+    ("missing-robot-model", _delete(("robot", "model")), ["robot: give exactly one of model, urdf, modules"]),
     ("missing-trajectory", _delete(("trajectory",)), ["trajectory", "required"]),
     ("missing-fault-expression", _delete(("faults", 0, "expression")), ["faults[0].expression", "required"]),
     ("missing-fault-joint", _delete(("faults", 0, "joint")), ["faults[0].joint", "required"]),

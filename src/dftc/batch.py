@@ -35,6 +35,8 @@ def _check_compatible(scenarios: list[Scenario]) -> None:
         if sc.robot != first.robot:
             raise BatchError(f"scenarios[{k}].robot.model: must equal the first scenario's "
                              f"{first.robot!r} in one batch, got {sc.robot!r}")
+        if sc.n_joints != first.n_joints:
+            raise BatchError(f"scenarios[{k}].robot: {sc.n_joints} joints, the first scenario has {first.n_joints}")
         if sc.networks != first.networks:
             raise BatchError(f"scenarios[{k}].networks: must equal the first scenario's in one batch")
         for key in SHARED_SIMULATION:
@@ -62,6 +64,14 @@ def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list
     _check_compatible(scenarios)
     built = [build(sc) for sc in scenarios]
     b0 = built[0]
+    ref = b0.plant.compiled()
+    for k, b in enumerate(built[1:], start=1):
+        same = np.array_equal(b.plant.cf_params, ref[0]) and (ref[1] is None) == (b.plant.compiled()[1] is None)
+        if same and ref[1] is not None:
+            same = all(np.array_equal(x, y) for x, y in zip(b.plant.compiled()[1], ref[1]))
+        if not same:
+            raise BatchError(f"scenarios[{k}].robot: one batch runs one arm; its links or rotor inertias differ "
+                             "from the first scenario's")
     B, n = len(built), b0.plant.n
     every = record_every(b0.scenario, b0.n_steps, b0.ctrl_every)
     n_samples = (b0.n_steps + b0.ctrl_every - 1) // b0.ctrl_every

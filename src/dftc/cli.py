@@ -1,4 +1,4 @@
-"""The command line: ``dftc run``, ``dftc reproduce``, ``dftc validate``.
+"""The command line: ``dftc run``, ``dftc reproduce``, ``dftc configurations``, ``dftc validate``.
 
 Bad input ends with one line on stderr that names the field and what is
 allowed, and exit code 2. A run that diverges keeps what it computed, says
@@ -40,6 +40,11 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", default="out", help="output folder (default: out)")
     rp.add_argument("--docs", default=None, help="also write REPRODUCTION.md and figures/ into this folder")
     rp.add_argument("--no-step-check", action="store_true", help="skip the dt-halving check")
+    c = sub.add_parser("configurations", help="the paper's parameters on every shipped arm (2-7 joints)",
+                       description=("Run every shipped chain scenario with the paper's controller parameters "
+                                    "unchanged and a fault on a middle joint; write DIR/CONFIGURATIONS.md."))
+    c.add_argument("--out", default="out/configurations", help="output folder (default: out/configurations)")
+    c.add_argument("--docs", default=None, help="also write CONFIGURATIONS.md and figures/ into this folder")
     v = sub.add_parser("validate", help="check a scenario file and exit", description=(
         "Parse and validate a scenario file; print its name and joint count, or the first problem."))
     v.add_argument("scenario")
@@ -89,6 +94,11 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "run":
             return _run(args)
+        if args.command == "configurations":
+            from .configurations import run_configurations
+            rows = run_configurations(args.out, args.docs)
+            print(f"report: {Path(args.out) / 'CONFIGURATIONS.md'}")
+            return 0 if all(r["metrics"]["completed"] for r in rows) else EXIT_DIVERGED
         if args.command == "reproduce":
             from .reproduce import reproduce
             res = reproduce(args.out, check_step=not args.no_step_check, docs_dir=args.docs)

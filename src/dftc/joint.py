@@ -16,12 +16,13 @@ from . import layout as L
 from .controller import controller_step
 from .local_model import f_nominal
 from .observer import observer_estimate, observer_propagate
-from .rbf import RBFLayout, rbf_eval, rbf_eval_grid2
+from .rbf import RBFLayout, rbf_eval, rbf_eval_grid2, same_axis
 
 
 @njit(cache=True, inline="always")
 def joint_step(p, x, q, dq, qd, dqd, ddqd, fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, scratch, Ts):
-    """One sample of joint i: DSMO estimate (Eq 26) -> torque (Eq 48) -> DSMO and weight updates.
+    """One sample of joint i: DSMO estimate (Eq 26) -> torque (Eq 48), limited to the module's
+    torque limit -> DSMO and weight updates (the observer sees the torque actually commanded).
 
     ``p`` and ``x`` are joint i's parameter and state rows; ``scratch`` is a work row; the
     network arrays are Networks.arrays() (the f network as its two grid axes over q_i, dq_i).
@@ -36,12 +37,15 @@ def joint_step(p, x, q, dq, qd, dqd, ddqd, fq, fdq, bf, cg, bg, cpo, bpo, cpc, b
     sig_g = scratch[kf:kf + kg]
     sig_po = scratch[kf + kg:kf + kg + kpo]
     sig_pc = scratch[kf + kg + kpo:kf + kg + kpo + kpc]
-    rbf_eval_grid2(fq, fdq, bf, q, dq, sig_f)
-    rbf_eval(cg, bg, q, 0.0, sig_g)
+    shared = same_axis(fq, cg, bf[0], bg[0])      # g on f's q axis (the default layouts): reuse it
+    rbf_eval_grid2(fq, fdq, bf, q, dq, sig_f, sig_g, shared)
+    if not shared:
+        rbf_eval(cg, bg, q, 0.0, sig_g)
     f_nom = f_nominal(p, q, dq)
     fa_hat, v2s, g_hat_o, g_raw_o, e2 = observer_estimate(p, x, q, dq, sig_g, kg, thgo)
     u = controller_step(p, x, q, dq, qd, dqd, ddqd, fa_hat, f_nom, sig_f, sig_g, cpc, bpc, sig_pc,
                         kf, kg, kpc, thf, thg, thp, Ts)
+    u = min(max(u, -p[L.U_MAX]), p[L.U_MAX])   # the module's actuator limit (inf: none)
     observer_propagate(p, x, q, dq, u, v2s, g_hat_o, g_raw_o, e2, f_nom, sig_f, sig_g, cpo, bpo, sig_po,
                        kf, kg, kpo, thfo, thgo, thpo, Ts)
     x[L.U] = u

@@ -45,7 +45,8 @@ FP_FREQ = 29
 USE_NOMINAL = 30  # 1: f-hat = nominal f_i + RBF; 0: RBF alone
 FVC = 31        # Coulomb regularisation velocity v_c (0: sgn)
 G_NOM = 32      # g_i = 1 / M_i, Eq (5), kept so that the step does not divide by M_i again
-N_PARAMS = 33
+U_MAX = 33      # the actuator's torque limit: the module commands at most |u| = U_MAX (inf: none)
+N_PARAMS = 34
 
 # --- state columns (one row per joint module) -----------------------------------
 X1_HAT = 0      # observer state x-hat_i1

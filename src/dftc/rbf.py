@@ -57,11 +57,13 @@ def rbf_eval(centres, inv_two_b2, x0, x1, out):
 
 
 @njit(cache=True, inline="always")
-def rbf_eval_grid2(axis0, axis1, inv_two_b2, x0, x1, out):
+def rbf_eval_grid2(axis0, axis1, inv_two_b2, x0, x1, out, axis0_out, keep_axis0):
     """``rbf_eval`` for a 2-input tensor grid (node k = (a, b), k = a n1 + b), by separability.
 
     exp(-(d0^2 s0 + d1^2 s1)) = exp(-d0^2 s0) exp(-d1^2 s1): n0 + n1 exponentials instead of
     n0 n1. The second axis' factors are kept in out[:n1] and the rows filled from the last.
+    With ``keep_axis0`` the first axis' factors go to ``axis0_out`` too (a 1-input network on
+    the same centres and width is then evaluated for free).
     """
     n0 = axis0.shape[0]
     n1 = axis1.shape[0]
@@ -71,8 +73,21 @@ def rbf_eval_grid2(axis0, axis1, inv_two_b2, x0, x1, out):
     for a in range(n0 - 1, -1, -1):
         d0 = x0 - axis0[a]
         e0 = np.exp(-(d0 * d0 * inv_two_b2[0]))
+        if keep_axis0:
+            axis0_out[a] = e0
         for b in range(n1):
             out[a * n1 + b] = e0 * out[b]
+
+
+@njit(cache=True, inline="always")
+def same_axis(axis, centres, inv_a, inv_c):
+    """True if the 1-input network (centres (K, 1), 1/(2 b^2) ``inv_c``) is the grid axis ``axis``."""
+    if centres.shape[0] != axis.shape[0] or inv_a != inv_c:
+        return False
+    for k in range(axis.shape[0]):
+        if centres[k, 0] != axis[k]:
+            return False
+    return True
 
 
 @njit(cache=True, inline="always")

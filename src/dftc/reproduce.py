@@ -9,7 +9,7 @@ from pathlib import Path
 from .metrics import run_metrics
 from .outputs import json_safe, write_run
 from .report import write_report
-from .scenario import SHIPPED, Scenario, from_dict, shipped
+from .scenario import PAPER, Scenario, from_dict, shipped
 from .sim import build, simulate
 
 STEP_TOLERANCE = 0.05
@@ -83,7 +83,7 @@ def reproduce(out_dir: str | Path, figures: bool = True, check_step: bool = True
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     res = Reproduction({}, {}, {}, {})
-    for name in SHIPPED:
+    for name in PAPER:
         sc = shipped(name)
         res.scenarios[name] = sc
         log(f"running {name} ...")
@@ -101,7 +101,7 @@ def reproduce(out_dir: str | Path, figures: bool = True, check_step: bool = True
     if docs_dir is not None:
         docs = Path(docs_dir)
         fig_dir = docs / "figures"
-        for name in SHIPPED:
+        for name in PAPER:
             (fig_dir / name).mkdir(parents=True, exist_ok=True)
             for png in (out / name).glob("*.png"):
                 shutil.copy(png, fig_dir / name / png.name)

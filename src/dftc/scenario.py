@@ -131,6 +131,27 @@ REQUIRED = object()
 
 # ----------------------------------------------------------------------------- the schema
 
+def _limit(path, v):
+    """A torque limit: a positive number or inf (TOML ``inf``)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v) or not v > 0:
+        raise ScenarioError(f"{path}: expected a number > 0 or inf, got {v!r}")
+    return float(v)
+
+
+def _vec3(path, v):
+    v = _vector(path, v)
+    if len(v) != 3:
+        raise ScenarioError(f"{path}: expected 3 numbers, got {len(v)}")
+    return v
+
+
+def _inertia(path, v):
+    """3 principal moments [Ixx, Iyy, Izz] or a 3x3 matrix [[...], [...], [...]]."""
+    if isinstance(v, list) and len(v) == 3 and all(isinstance(r, list) for r in v):
+        return [_vec3(f"{path}[{i}]", r) for i, r in enumerate(v)]
+    return _vec3(path, v)
+
+
 FRICTION = {
     "viscous": (_num(0.0), 0.0),
     "coulomb": (_num(0.0), 0.0),
@@ -138,6 +159,22 @@ FRICTION = {
     "position_frequency": (_num(), 0.0),
     "coulomb_velocity": (_num(0.0, 1.0), 0.01),
 }
+JOINT_PROPS = {   # a joint module's properties, for a named model or a URDF arm
+    "friction": (lambda p, v: _table(p, v, FRICTION), None),
+    "rotor_inertia": (_num(0.0), 0.0),
+    "gear_ratio": (_num(0.0, lo_open=True), 1.0),
+    "torque_limit": (_limit, math.inf),
+}
+JOINT_MODULE = {**JOINT_PROPS, "kind": (_choice("joint"), REQUIRED), "axis": (_vec3, [0.0, 0.0, 1.0])}
+LINK_MODULE = {
+    "kind": (_choice("link"), REQUIRED),
+    "offset": (_vec3, REQUIRED),
+    "mass": (_num(0.0), REQUIRED),
+    "com": (_vec3, [0.0, 0.0, 0.0]),
+    "inertia": (_inertia, [0.0, 0.0, 0.0]),
+    "twist": (_vec3, [0.0, 0.0, 0.0]),
+}
+PLACEMENT = {"xyz": (_vec3, [0.0, 0.0, 0.0]), "rpy": (_vec3, [0.0, 0.0, 0.0])}
 TRAJECTORY = {
     "offset": (_num(), 0.0),
     "cos": (_pairs, []),
@@ -197,8 +234,8 @@ class Scenario:
 
     name: str
     description: str
-    robot: str
-    friction: list[dict]
+    robot: str             # model name, "urdf:<file stem>" or "modules"
+    joints: list[dict]     # one property table per joint module (friction, rotor, gear, torque limit)
     trajectory: list[dict]
     faults: list[dict]
     simulation: dict
@@ -207,10 +244,15 @@ class Scenario:
     networks: dict
     source: str = "<dict>"
     programs: list = field(default_factory=list, repr=False)
+    robot_spec: dict = field(default_factory=dict)   # the validated [robot] table (without joints)
 
     @property
     def n_joints(self) -> int:
-        return ROBOT_MODELS[self.robot]
+        return len(self.joints)
+
+    @property
+    def friction(self) -> list[dict]:
+        return [j["friction"] for j in self.joints]
 
     def with_simulation(self, **changes) -> "Scenario":
         """A copy with some [simulation] fields changed (validated again)."""
@@ -218,17 +260,29 @@ class Scenario:
         raw["simulation"].update(changes)
         return from_dict(raw, self.source)
 
+    def _robot_table(self) -> dict:
+        return _robot_table_of(self)
+
     def to_dict(self) -> dict:
         sim = {k: v for k, v in self.simulation.items() if v is not None}
         raw = copy.deepcopy({
             "name": self.name, "description": self.description,
-            "robot": {"model": self.robot, "joints": [{"friction": f} for f in self.friction]},
+            "robot": self._robot_table(),
             "trajectory": self.trajectory, "faults": self.faults, "simulation": sim,
             "observer": self.observer, "controller": self.controller, "networks": self.networks,
         })
         if not self.description:  # optional; from_dict fills "" but rejects it when given
             del raw["description"]
         return raw
+
+
+def _robot_table_of(sc: "Scenario") -> dict:
+    table = copy.deepcopy(sc.robot_spec)
+    if "modules" not in table:
+        table["joints"] = copy.deepcopy(sc.joints)
+    if table.get("tip_link", 0) is None:
+        del table["tip_link"]
+    return table
 
 
 def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
@@ -242,17 +296,9 @@ def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
     description = _str("description", raw["description"]) if "description" in raw else ""
 
     if "robot" not in raw:
-        raise ScenarioError("robot: required table is missing ([robot] with model = ...)")
-    robot = _table("robot", raw["robot"], {
-        "model": (_choice(*ROBOT_MODELS), REQUIRED), "joints": (_list_of_tables, [])})
-    n = ROBOT_MODELS[robot["model"]]
-    joints = robot["joints"]
-    if joints and len(joints) != n:
-        raise ScenarioError(f"robot.joints: model {robot['model']!r} has {n} joints, got {len(joints)} entries")
-    friction = []
-    for i in range(n):
-        j = _table(f"robot.joints[{i}]", joints[i] if joints else {}, {"friction": (lambda p, v: v, {})})
-        friction.append(_table(f"robot.joints[{i}].friction", j["friction"], FRICTION))
+        raise ScenarioError("robot: required table is missing ([robot] with model, urdf or modules)")
+    label, robot_spec, joints = _robot(raw["robot"], source)
+    n = len(joints)
 
     if "trajectory" not in raw:
         raise ScenarioError("trajectory: required (one [[trajectory]] table per joint)")
@@ -295,8 +341,84 @@ def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
         "p_controller": (lambda p, v: _table(p, v, {**RBF_ABS, "x": (_range3, [0.0, 1.0, 5])}),
                          {"x": [0.0, 1.0, 5], "width": 1.0}),
     })
-    return Scenario(name, description, robot["model"], friction, trajectory, faults, simulation,
-                    observer, controller, networks, source, programs)
+    return Scenario(name, description, label, joints, trajectory, faults, simulation,
+                    observer, controller, networks, source, programs, robot_spec)
+
+
+def _robot(data, source: str) -> tuple[str, dict, list[dict]]:
+    """The [robot] table: exactly one of ``model``, ``urdf``, ``modules``.
+
+    Returns (label, canonical table, one property table per joint module).
+    """
+    if not isinstance(data, dict):
+        raise ScenarioError(f"robot: expected a table, got {type(data).__name__}")
+    kinds = [k for k in ("model", "urdf", "modules") if k in data]
+    if len(kinds) != 1:
+        raise ScenarioError("robot: give exactly one of model, urdf, modules"
+                            + (f", got {', '.join(kinds)}" if kinds else ""))
+    if kinds[0] == "modules":
+        t = _table("robot", data, {"modules": (_list_of_tables, REQUIRED), "gravity": (_vec3, [0.0, 0.0, -9.81]),
+                                   "base": (lambda p, v: _table(p, v, PLACEMENT), _defaults(PLACEMENT))})
+        modules = []
+        for k, m in enumerate(t["modules"]):
+            path = f"robot.modules[{k}]"
+            kind = m.get("kind")
+            if kind not in ("joint", "link"):
+                raise ScenarioError(f"{path}.kind: must be 'joint' or 'link', got {kind!r}")
+            mod = _table(path, m, JOINT_MODULE if kind == "joint" else LINK_MODULE)
+            if kind == "joint":
+                mod["friction"] = _table(f"{path}.friction", mod["friction"] or {}, FRICTION)
+            modules.append(mod)
+        t["modules"] = modules
+        from .robot.arms import assemble_modules
+        from .robot.modules import AssemblyError
+        try:
+            assemble_modules(t)
+        except AssemblyError as exc:
+            raise ScenarioError(f"robot.{exc}") from None
+        joints = [{k: m[k] for k in JOINT_PROPS} for m in modules if m["kind"] == "joint"]
+        return "modules", t, joints
+    if kinds[0] == "urdf":
+        t = _table("robot", data, {"urdf": (_str, REQUIRED), "tip_link": (_str, None),
+                                   "gravity": (_vec3, [0.0, 0.0, -9.81]), "joints": (_list_of_tables, [])})
+        t["urdf"] = _urdf_path(t["urdf"], source)
+        from .robot.arms import load_urdf_arm
+        from .robot.urdf import UrdfError
+        try:
+            arm = load_urdf_arm(t)
+        except UrdfError as exc:
+            raise ScenarioError(f"robot.urdf: {exc}") from None
+        n, limits = arm.chain.n, list(arm.effort_limits)
+        label = "urdf:" + Path(t["urdf"]).stem
+    else:
+        t = _table("robot", data, {"model": (_choice(*ROBOT_MODELS), REQUIRED), "joints": (_list_of_tables, [])})
+        n, limits, label = ROBOT_MODELS[t["model"]], [math.inf] * ROBOT_MODELS[t["model"]], t["model"]
+    raw_joints = t.pop("joints")
+    if raw_joints and len(raw_joints) != n:
+        raise ScenarioError(f"robot.joints: the arm has {n} joints, got {len(raw_joints)} entries")
+    joints = []
+    for i in range(n):
+        j = _table(f"robot.joints[{i}]", raw_joints[i] if raw_joints else {},
+                   {**JOINT_PROPS, "torque_limit": (_limit, limits[i])})
+        j["friction"] = _table(f"robot.joints[{i}].friction", j["friction"] or {}, FRICTION)
+        joints.append(j)
+    if label in ("config_a",) and any(j["rotor_inertia"] > 0.0 for j in joints):
+        raise ScenarioError("robot.joints: the closed-form model config_a has no rotor inertia; "
+                            "use model = \"config_a_chain\" for rotor_inertia > 0")
+    return label, t, joints
+
+
+def _urdf_path(ref: str, source: str) -> str:
+    """A shipped URDF name, or a path (relative paths from the scenario file's folder)."""
+    from .robot.urdf import SHIPPED_URDFS, shipped_urdf
+    if ref in SHIPPED_URDFS:
+        return ref
+    p = Path(ref)
+    if not p.is_absolute() and source not in ("<dict>", ""):
+        p = Path(source).resolve().parent / p
+    if not p.is_file():
+        raise ScenarioError(f"robot.urdf: no such file {str(p)!r} (or a shipped name: {', '.join(SHIPPED_URDFS)})")
+    return str(p)
 
 
 def _defaults(spec):
@@ -329,7 +451,9 @@ def load(path: str | Path) -> Scenario:
     return from_dict(raw, str(p))
 
 
-SHIPPED = ("paper_config_a", "paper_config_b")
+PAPER = ("paper_config_a", "paper_config_b")     # the paper's two simulations
+SHIPPED = ("paper_config_a", "paper_config_b", "modular_config_a", "modular_3dof", "modular_5dof", "modular_6dof",
+           "ur5_arm", "panda_arm")
 
 
 def shipped(name: str) -> Scenario:

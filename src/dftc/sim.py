@@ -12,8 +12,8 @@ from .engine.loop import DIVERGED, N_RECORDED, run_loop
 from .faults import FaultTable
 from .joint import Networks
 from .rbf import RBFLayout
-from .robot import friction as friction_mod
-from .robot.plant import Plant, build_plant, local_array
+from .robot.arms import plant_of
+from .robot.plant import Plant, local_array
 from .scenario import Scenario
 from .trace import SIGNALS, Trace
 
@@ -68,12 +68,13 @@ def joint_params(sc: Scenario, plant: Plant, split: list[dict]) -> np.ndarray:
         p[L.G_NOM] = 1.0 / local["M"]
         p[L.GRAV_SIN], p[L.GRAV_COS], p[L.GRAV_CONST] = local["grav_sin"], local["grav_cos"], local["grav_const"]
         p[L.FV], p[L.FC], p[L.FP_AMP], p[L.FP_FREQ], p[L.FVC] = plant.friction[i]
+        p[L.U_MAX] = sc.joints[i]["torque_limit"]
     return rows
 
 
 def build(sc: Scenario) -> Built:
     """Scenario -> arrays for the compiled loop (no simulation yet)."""
-    plant = build_plant(sc.robot, friction_mod.table(sc.friction))
+    plant = plant_of(sc.robot, sc.robot_spec, sc.joints)
     terms, counts, offsets = traj_mod.pack(sc.trajectory)
     sim = sc.simulation
     start = np.array([traj_mod.reference(terms, counts, offsets, i, 0.0)[:2] for i in range(plant.n)])

@@ -4,7 +4,8 @@ The chain model is Eq (1) of the paper without the friction term,
 
     M(q) q̈ + C(q, q̇) q̇ + G(q) = u,
 
-(the friction F(q, q̇) is added by the caller).  Every joint ``i`` rotates
+(the friction F(q, q̇) is added by the caller), where M(q) includes the joint
+armatures (reflected rotor inertias) on its diagonal.  Every joint ``i`` rotates
 link ``i`` relative to link ``i - 1`` (link 0 is the fixed base).  The frame
 of link ``i`` is
 
@@ -42,6 +43,7 @@ __all__ = [
     "gravity_vector",
     "mass_matrix",
     "forward_dynamics",
+    "forward_dynamics_crba",
     "mass_matrix_derivatives",
     "coriolis_matrix",
     "kinetic_energy",
@@ -92,6 +94,9 @@ class Link:
     inertia : (3, 3) rotational inertia about the centre of mass, in the link
         frame [kg m^2]; symmetric positive definite, principal moments
         satisfying the triangle inequality.
+    armature : joint armature [kg m^2], >= 0: the rotor inertia reflected
+        through the gear (J_rotor * gear_ratio^2), added to the diagonal of
+        M(q); it adds ½ armature q̇² to the kinetic energy.
     """
 
     origin_xyz: np.ndarray
@@ -100,6 +105,7 @@ class Link:
     mass: float
     com: np.ndarray
     inertia: np.ndarray
+    armature: float = 0.0
 
     def __post_init__(self) -> None:
         xyz = _vec3(self.origin_xyz, "origin_xyz")
@@ -134,6 +140,12 @@ class Link:
                 f"({eig.tolist()})"
             )
         inertia.setflags(write=False)
+        try:
+            armature = float(self.armature)
+        except (TypeError, ValueError):
+            raise ValueError(f"Link.armature must be a number, got {self.armature!r}") from None
+        if not (np.isfinite(armature) and armature >= 0.0):
+            raise ValueError(f"Link.armature must be nonnegative and finite, got {armature!r}")
         for name, value in (
             ("origin_xyz", xyz),
             ("origin_rpy", rpy),
@@ -141,6 +153,7 @@ class Link:
             ("mass", mass),
             ("com", com),
             ("inertia", inertia),
+            ("armature", armature),
         ):
             object.__setattr__(self, name, value)
 
@@ -160,6 +173,7 @@ class ChainArrays(NamedTuple):
     com: np.ndarray  # (n, 3) centres of mass in the link frames
     inertia: np.ndarray  # (n, 3, 3) inertias about the com, link frames
     gravity: np.ndarray  # (3,) gravitational acceleration, base frame
+    armature: np.ndarray  # (n,) joint armatures (reflected rotor inertias)
 
 
 @dataclass(eq=False)
@@ -198,6 +212,7 @@ class Chain:
             com=np.ascontiguousarray([lk.com for lk in L], dtype=np.float64),
             inertia=np.ascontiguousarray([lk.inertia for lk in L], dtype=np.float64),
             gravity=np.ascontiguousarray(self.gravity, dtype=np.float64).copy(),
+            armature=np.ascontiguousarray([lk.armature for lk in L], dtype=np.float64),
         )
 
     def workspace(self) -> np.ndarray:
@@ -219,10 +234,14 @@ class Chain:
 #   a   6n   spatial accelerations
 #   f   6n   spatial forces
 #   F   6n   Ic_j S_j
-#   M   n^2  mass matrix / Cholesky factor (forward dynamics)
+#   M   n^2  mass matrix / Cholesky factor (forward_dynamics_crba)
 #   b   n    bias torques
 #   x   n    scratch vector
 #   dM  n^3  dM_ij/dq_k
+#
+# forward_dynamics (ABA) reuses the blocks as: S, Ib (first 10 of 13 per link:
+# m, h, the 6 upper entries of Ibar), v <- c_i (velocity-product accelerations),
+# a <- p_i (bias forces), f <- U_i, b <- 1/D_i, x <- u_i.
 
 
 def workspace_size(n: int) -> int:
@@ -297,27 +316,24 @@ def _dot6(a, b):
 # ---------------------------------------------------------------------------
 
 
+@njit(cache=True, fastmath=False, inline="always")
+def _rodrigues(a0, a1, a2, angle):
+    """Rot(axis, angle) by Rodrigues' formula, row by row (axis a unit vector)."""
+    s = np.sin(angle)
+    c = np.cos(angle)
+    t = 1.0 - c
+    return (c + t * a0 * a0, t * a0 * a1 - s * a2, t * a0 * a2 + s * a1,
+            t * a0 * a1 + s * a2, c + t * a1 * a1, t * a1 * a2 - s * a0,
+            t * a0 * a2 - s * a1, t * a1 * a2 + s * a0, c + t * a2 * a2)
+
+
 @njit(cache=True, fastmath=False)
 def forward_kinematics(R0, p0, axis, q, Rw_out, pw_out):
     """World rotation Rw_out[i] (n,3,3) and origin pw_out[i] (n,3) of every link frame."""
     n = q.shape[0]
     for i in range(n):
-        a0 = axis[i, 0]
-        a1 = axis[i, 1]
-        a2 = axis[i, 2]
-        s = np.sin(q[i])
-        c = np.cos(q[i])
-        t = 1.0 - c
         # Rodrigues rotation about the joint axis
-        E00 = c + t * a0 * a0
-        E01 = t * a0 * a1 - s * a2
-        E02 = t * a0 * a2 + s * a1
-        E10 = t * a0 * a1 + s * a2
-        E11 = c + t * a1 * a1
-        E12 = t * a1 * a2 - s * a0
-        E20 = t * a0 * a2 - s * a1
-        E21 = t * a1 * a2 + s * a0
-        E22 = c + t * a2 * a2
+        E00, E01, E02, E10, E11, E12, E20, E21, E22 = _rodrigues(axis[i, 0], axis[i, 1], axis[i, 2], q[i])
         # A = Rparent R0_i, P = pparent + Rparent p0_i
         if i == 0:
             for r in range(3):
@@ -479,18 +495,21 @@ def _rnea_core(q, dq, ddq, use_dq, use_ddq, gravity, tau_out, work):
 
 
 @njit(cache=True, fastmath=False)
-def rnea(R0, p0, axis, mass, com, inertia, gravity, q, dq, ddq, tau_out, work):
-    """Inverse dynamics by recursive Newton-Euler: tau = M(q) q̈ + C(q, q̇) q̇ + G(q).
+def rnea(R0, p0, axis, mass, com, inertia, gravity, armature, q, dq, ddq, tau_out, work):
+    """Inverse dynamics by recursive Newton-Euler: tau = (M(q) + diag(armature)) q̈ + C(q, q̇) q̇ + G(q).
 
-    Left-hand side of Eq (1) without friction.  ``gravity`` is the (3,)
+    Left-hand side of Eq (1) without friction; the armature term
+    armature_i q̈_i is added to every joint torque.  ``gravity`` is the (3,)
     gravitational acceleration in the base frame, applied as the base
     acceleration -gravity; pass ``np.zeros(3)`` to evaluate without gravity
-    (e.g. ``rnea(..., zeros3, q, dq, zeros_n, ...)`` is the Coriolis /
+    (e.g. ``rnea(..., zeros3, armature, q, dq, zeros_n, ...)`` is the Coriolis /
     centripetal vector C(q, q̇) q̇).  Writes ``tau_out`` (n,); ``work`` has
     length ``workspace_size(n)``.
     """
     _kinematics_and_inertias(R0, p0, axis, mass, com, inertia, q, work)
     _rnea_core(q, dq, ddq, True, True, gravity, tau_out, work)
+    for i in range(q.shape[0]):
+        tau_out[i] += armature[i] * ddq[i]
 
 
 @njit(cache=True, fastmath=False)
@@ -528,14 +547,16 @@ def _composite_core(n, M_out, work):
 
 
 @njit(cache=True, fastmath=False)
-def mass_matrix(R0, p0, axis, mass, com, inertia, q, M_out, work):
-    """Joint-space inertia matrix M(q) of Eq (1) by the composite-rigid-body algorithm.
+def mass_matrix(R0, p0, axis, mass, com, inertia, armature, q, M_out, work):
+    """Joint-space inertia matrix M(q) + diag(armature) of Eq (1) by the composite-rigid-body algorithm.
 
     Writes the full symmetric ``M_out`` (n, n).
     """
     n = q.shape[0]
     _kinematics_and_inertias(R0, p0, axis, mass, com, inertia, q, work)
     _composite_core(n, M_out, work)
+    for i in range(n):
+        M_out[i, i] += armature[i]
 
 
 # ---------------------------------------------------------------------------
@@ -573,12 +594,14 @@ def _cholesky_solve_inplace(A, b, y):
 
 
 @njit(cache=True, fastmath=False)
-def forward_dynamics(R0, p0, axis, mass, com, inertia, gravity, q, dq, tau, ddq_out, work):
-    """Forward dynamics of Eq (1) without friction: q̈ = M(q)^{-1} (tau - C(q, q̇) q̇ - G(q)).
+def forward_dynamics_crba(
+    R0, p0, axis, mass, com, inertia, gravity, armature, q, dq, tau, ddq_out, work
+):
+    """Forward dynamics by CRBA + Cholesky, O(n^3): the reference for :func:`forward_dynamics`.
 
-    The bias C q̇ + G comes from RNEA with q̈ = 0, M from CRBA, and the
-    system is solved with an in-place Cholesky factorisation.  Writes
-    ``ddq_out`` (n,).
+    The bias C q̇ + G comes from RNEA with q̈ = 0, M + diag(armature) from
+    CRBA, and the system is solved with an in-place Cholesky factorisation.
+    Same arguments and result as :func:`forward_dynamics`.
     """
     n = q.shape[0]
     _, _, _, _, _, _, _, _, _, o_m, o_b, _, _ = _offsets(n)
@@ -588,8 +611,349 @@ def forward_dynamics(R0, p0, axis, mass, com, inertia, gravity, q, dq, tau, ddq_
     _rnea_core(q, dq, dq, True, False, gravity, b, work)
     _composite_core(n, Mw, work)
     for i in range(n):
+        Mw[i, i] += armature[i]
         b[i] = tau[i] - b[i]
     _cholesky_solve_inplace(Mw, b, ddq_out)
+
+
+@njit(cache=True, fastmath=False)
+def forward_dynamics(R0, p0, axis, mass, com, inertia, gravity, armature, q, dq, tau, ddq_out, work):
+    """Forward dynamics of Eq (1) without friction: q̈ = (M(q) + diag(armature))^{-1} (tau - C q̇ - G).
+
+    Articulated-body algorithm (Featherstone), O(n), in base coordinates:
+    every spatial quantity is expressed in the base frame at the base origin,
+    so that the articulated inertia of a subtree is added to its parent
+    without a change of frame.  Three passes:
+
+    1. outward: link frames, motion subspaces S_i, body inertias I_i,
+       velocities v_i, velocity-product accelerations c_i = v_i × S_i q̇_i and
+       bias forces p_i = v_i ×* I_i v_i;
+    2. inward: articulated inertias I^A_i = I_i + Σ_child (I^A - U D^-1 U^T),
+       U_i = I^A_i S_i, D_i = S_i^T U_i + armature_i,
+       u_i = tau_i - S_i^T p^A_i, with p^A_i = p_i + Σ_child (p^A + I^a c + U D^-1 u);
+    3. outward: a_i = a_{i-1} + c_i + S_i q̈_i, q̈_i = D_i^-1 (u_i - U_i^T (a_{i-1} + c_i)),
+       starting from the base acceleration -gravity.
+
+    The running articulated inertia (a symmetric 6 × 6 matrix, 21 numbers)
+    and its bias force are kept in local variables; the per-link values the
+    later passes need are written to ``work`` (length ``workspace_size(n)``),
+    so nothing is allocated.  Writes ``ddq_out`` (n,).  Raises ValueError if
+    an articulated inertia D_i is not positive (e.g. a non-finite q).
+    """
+    n = q.shape[0]
+    _, _, o_s, o_ib, _, o_c, o_p, o_u, _, _, o_d, o_x, _ = _offsets(n)
+    # -- pass 1, outward.  Parent frame (r, p) and parent velocity [w; v].
+    r00 = 1.0
+    r01 = 0.0
+    r02 = 0.0
+    r10 = 0.0
+    r11 = 1.0
+    r12 = 0.0
+    r20 = 0.0
+    r21 = 0.0
+    r22 = 1.0
+    px = 0.0
+    py = 0.0
+    pz = 0.0
+    w0 = 0.0
+    w1 = 0.0
+    w2 = 0.0
+    v0 = 0.0
+    v1 = 0.0
+    v2 = 0.0
+    for i in range(n):
+        # joint frame A = R_parent R0_i at P = p_parent + R_parent p0_i
+        b00 = R0[i, 0, 0]
+        b01 = R0[i, 0, 1]
+        b02 = R0[i, 0, 2]
+        b10 = R0[i, 1, 0]
+        b11 = R0[i, 1, 1]
+        b12 = R0[i, 1, 2]
+        b20 = R0[i, 2, 0]
+        b21 = R0[i, 2, 1]
+        b22 = R0[i, 2, 2]
+        a00 = r00 * b00 + r01 * b10 + r02 * b20
+        a01 = r00 * b01 + r01 * b11 + r02 * b21
+        a02 = r00 * b02 + r01 * b12 + r02 * b22
+        a10 = r10 * b00 + r11 * b10 + r12 * b20
+        a11 = r10 * b01 + r11 * b11 + r12 * b21
+        a12 = r10 * b02 + r11 * b12 + r12 * b22
+        a20 = r20 * b00 + r21 * b10 + r22 * b20
+        a21 = r20 * b01 + r21 * b11 + r22 * b21
+        a22 = r20 * b02 + r21 * b12 + r22 * b22
+        e0 = p0[i, 0]
+        e1 = p0[i, 1]
+        e2 = p0[i, 2]
+        qx = px + (r00 * e0 + r01 * e1 + r02 * e2)
+        qy = py + (r10 * e0 + r11 * e1 + r12 * e2)
+        qz = pz + (r20 * e0 + r21 * e1 + r22 * e2)
+        px = qx
+        py = qy
+        pz = qz
+        # joint rotation E = Rot(axis, q_i) (Rodrigues), link frame R = A E
+        x0 = axis[i, 0]
+        x1 = axis[i, 1]
+        x2 = axis[i, 2]
+        E00, E01, E02, E10, E11, E12, E20, E21, E22 = _rodrigues(x0, x1, x2, q[i])
+        r00 = a00 * E00 + a01 * E10 + a02 * E20
+        r01 = a00 * E01 + a01 * E11 + a02 * E21
+        r02 = a00 * E02 + a01 * E12 + a02 * E22
+        r10 = a10 * E00 + a11 * E10 + a12 * E20
+        r11 = a10 * E01 + a11 * E11 + a12 * E21
+        r12 = a10 * E02 + a11 * E12 + a12 * E22
+        r20 = a20 * E00 + a21 * E10 + a22 * E20
+        r21 = a20 * E01 + a21 * E11 + a22 * E21
+        r22 = a20 * E02 + a21 * E12 + a22 * E22
+        # motion subspace S = [z; p x z], z the joint axis in the base frame
+        z0 = r00 * x0 + r01 * x1 + r02 * x2
+        z1 = r10 * x0 + r11 * x1 + r12 * x2
+        z2 = r20 * x0 + r21 * x1 + r22 * x2
+        s0 = py * z2 - pz * z1
+        s1 = pz * z0 - px * z2
+        s2 = px * z1 - py * z0
+        k = o_s + 6 * i
+        work[k] = z0
+        work[k + 1] = z1
+        work[k + 2] = z2
+        work[k + 3] = s0
+        work[k + 4] = s1
+        work[k + 5] = s2
+        # body inertia about the base origin: m, h = m c, Ibar = R Ic R^T + m (|c|^2 1 - c c^T)
+        m = mass[i]
+        k0 = com[i, 0]
+        k1 = com[i, 1]
+        k2 = com[i, 2]
+        c0 = px + (r00 * k0 + r01 * k1 + r02 * k2)
+        c1 = py + (r10 * k0 + r11 * k1 + r12 * k2)
+        c2 = pz + (r20 * k0 + r21 * k1 + r22 * k2)
+        J00 = inertia[i, 0, 0]
+        J01 = inertia[i, 0, 1]
+        J02 = inertia[i, 0, 2]
+        J11 = inertia[i, 1, 1]
+        J12 = inertia[i, 1, 2]
+        J22 = inertia[i, 2, 2]
+        T00 = r00 * J00 + r01 * J01 + r02 * J02
+        T01 = r00 * J01 + r01 * J11 + r02 * J12
+        T02 = r00 * J02 + r01 * J12 + r02 * J22
+        T10 = r10 * J00 + r11 * J01 + r12 * J02
+        T11 = r10 * J01 + r11 * J11 + r12 * J12
+        T12 = r10 * J02 + r11 * J12 + r12 * J22
+        T20 = r20 * J00 + r21 * J01 + r22 * J02
+        T21 = r20 * J01 + r21 * J11 + r22 * J12
+        T22 = r20 * J02 + r21 * J12 + r22 * J22
+        h0 = m * c0
+        h1 = m * c1
+        h2 = m * c2
+        I00 = (T00 * r00 + T01 * r01 + T02 * r02) + (h1 * c1 + h2 * c2)
+        I01 = (T00 * r10 + T01 * r11 + T02 * r12) - h0 * c1
+        I02 = (T00 * r20 + T01 * r21 + T02 * r22) - h0 * c2
+        I11 = (T10 * r10 + T11 * r11 + T12 * r12) + (h0 * c0 + h2 * c2)
+        I12 = (T10 * r20 + T11 * r21 + T12 * r22) - h1 * c2
+        I22 = (T20 * r20 + T21 * r21 + T22 * r22) + (h0 * c0 + h1 * c1)
+        k = o_ib + 13 * i
+        work[k] = m
+        work[k + 1] = h0
+        work[k + 2] = h1
+        work[k + 3] = h2
+        work[k + 4] = I00
+        work[k + 5] = I01
+        work[k + 6] = I02
+        work[k + 7] = I11
+        work[k + 8] = I12
+        work[k + 9] = I22
+        # joint velocity S q̇_i and c_i = v_parent x S q̇_i
+        qd = dq[i]
+        j0 = z0 * qd
+        j1 = z1 * qd
+        j2 = z2 * qd
+        j3 = s0 * qd
+        j4 = s1 * qd
+        j5 = s2 * qd
+        k = o_c + 6 * i
+        work[k] = w1 * j2 - w2 * j1
+        work[k + 1] = w2 * j0 - w0 * j2
+        work[k + 2] = w0 * j1 - w1 * j0
+        work[k + 3] = (w1 * j5 - w2 * j4) + (v1 * j2 - v2 * j1)
+        work[k + 4] = (w2 * j3 - w0 * j5) + (v2 * j0 - v0 * j2)
+        work[k + 5] = (w0 * j4 - w1 * j3) + (v0 * j1 - v1 * j0)
+        w0 += j0
+        w1 += j1
+        w2 += j2
+        v0 += j3
+        v1 += j4
+        v2 += j5
+        # bias force p = v x* (I v), I v = [n; l]
+        n0 = (I00 * w0 + I01 * w1 + I02 * w2) + (h1 * v2 - h2 * v1)
+        n1 = (I01 * w0 + I11 * w1 + I12 * w2) + (h2 * v0 - h0 * v2)
+        n2 = (I02 * w0 + I12 * w1 + I22 * w2) + (h0 * v1 - h1 * v0)
+        l0 = m * v0 - (h1 * w2 - h2 * w1)
+        l1 = m * v1 - (h2 * w0 - h0 * w2)
+        l2 = m * v2 - (h0 * w1 - h1 * w0)
+        k = o_p + 6 * i
+        work[k] = (w1 * n2 - w2 * n1) + (v1 * l2 - v2 * l1)
+        work[k + 1] = (w2 * n0 - w0 * n2) + (v2 * l0 - v0 * l2)
+        work[k + 2] = (w0 * n1 - w1 * n0) + (v0 * l1 - v1 * l0)
+        work[k + 3] = w1 * l2 - w2 * l1
+        work[k + 4] = w2 * l0 - w0 * l2
+        work[k + 5] = w0 * l1 - w1 * l0
+    # -- pass 2, inward.  The articulated inertia [[A, B], [B^T, C]] (A, C symmetric) and bias
+    # force P of link i; on entry they hold the child's contribution I^a, p^a (zero for the tip).
+    A00 = 0.0
+    A01 = 0.0
+    A02 = 0.0
+    A11 = 0.0
+    A12 = 0.0
+    A22 = 0.0
+    B00 = 0.0
+    B01 = 0.0
+    B02 = 0.0
+    B10 = 0.0
+    B11 = 0.0
+    B12 = 0.0
+    B20 = 0.0
+    B21 = 0.0
+    B22 = 0.0
+    C00 = 0.0
+    C01 = 0.0
+    C02 = 0.0
+    C11 = 0.0
+    C12 = 0.0
+    C22 = 0.0
+    P0 = 0.0
+    P1 = 0.0
+    P2 = 0.0
+    P3 = 0.0
+    P4 = 0.0
+    P5 = 0.0
+    for i in range(n - 1, -1, -1):
+        # add the body inertia: A += Ibar, B += [h]x, C += m 1
+        k = o_ib + 13 * i
+        m = work[k]
+        h0 = work[k + 1]
+        h1 = work[k + 2]
+        h2 = work[k + 3]
+        A00 += work[k + 4]
+        A01 += work[k + 5]
+        A02 += work[k + 6]
+        A11 += work[k + 7]
+        A12 += work[k + 8]
+        A22 += work[k + 9]
+        B01 -= h2
+        B02 += h1
+        B10 += h2
+        B12 -= h0
+        B20 -= h1
+        B21 += h0
+        C00 += m
+        C11 += m
+        C22 += m
+        k = o_p + 6 * i
+        P0 += work[k]
+        P1 += work[k + 1]
+        P2 += work[k + 2]
+        P3 += work[k + 3]
+        P4 += work[k + 4]
+        P5 += work[k + 5]
+        k = o_s + 6 * i
+        z0 = work[k]
+        z1 = work[k + 1]
+        z2 = work[k + 2]
+        s0 = work[k + 3]
+        s1 = work[k + 4]
+        s2 = work[k + 5]
+        # U = I^A S, D = S^T U + armature, u = tau - S^T p^A
+        U0 = (A00 * z0 + A01 * z1 + A02 * z2) + (B00 * s0 + B01 * s1 + B02 * s2)
+        U1 = (A01 * z0 + A11 * z1 + A12 * z2) + (B10 * s0 + B11 * s1 + B12 * s2)
+        U2 = (A02 * z0 + A12 * z1 + A22 * z2) + (B20 * s0 + B21 * s1 + B22 * s2)
+        U3 = (B00 * z0 + B10 * z1 + B20 * z2) + (C00 * s0 + C01 * s1 + C02 * s2)
+        U4 = (B01 * z0 + B11 * z1 + B21 * z2) + (C01 * s0 + C11 * s1 + C12 * s2)
+        U5 = (B02 * z0 + B12 * z1 + B22 * z2) + (C02 * s0 + C12 * s1 + C22 * s2)
+        D = (z0 * U0 + z1 * U1 + z2 * U2) + (s0 * U3 + s1 * U4 + s2 * U5) + armature[i]
+        if not D > 0.0:
+            raise ValueError("articulated inertia is not positive definite")
+        iD = 1.0 / D
+        ui = tau[i] - ((z0 * P0 + z1 * P1 + z2 * P2) + (s0 * P3 + s1 * P4 + s2 * P5))
+        k = o_u + 6 * i
+        work[k] = U0
+        work[k + 1] = U1
+        work[k + 2] = U2
+        work[k + 3] = U3
+        work[k + 4] = U4
+        work[k + 5] = U5
+        work[o_d + i] = iD
+        work[o_x + i] = ui
+        if i > 0:
+            # I^a = I^A - U D^-1 U^T, p^a = P + I^a c + U D^-1 u: the parent's share
+            W0 = U0 * iD
+            W1 = U1 * iD
+            W2 = U2 * iD
+            W3 = U3 * iD
+            W4 = U4 * iD
+            W5 = U5 * iD
+            A00 -= U0 * W0
+            A01 -= U0 * W1
+            A02 -= U0 * W2
+            A11 -= U1 * W1
+            A12 -= U1 * W2
+            A22 -= U2 * W2
+            B00 -= U0 * W3
+            B01 -= U0 * W4
+            B02 -= U0 * W5
+            B10 -= U1 * W3
+            B11 -= U1 * W4
+            B12 -= U1 * W5
+            B20 -= U2 * W3
+            B21 -= U2 * W4
+            B22 -= U2 * W5
+            C00 -= U3 * W3
+            C01 -= U3 * W4
+            C02 -= U3 * W5
+            C11 -= U4 * W4
+            C12 -= U4 * W5
+            C22 -= U5 * W5
+            k = o_c + 6 * i
+            e0 = work[k]
+            e1 = work[k + 1]
+            e2 = work[k + 2]
+            e3 = work[k + 3]
+            e4 = work[k + 4]
+            e5 = work[k + 5]
+            ud = ui * iD
+            P0 += (A00 * e0 + A01 * e1 + A02 * e2) + (B00 * e3 + B01 * e4 + B02 * e5) + U0 * ud
+            P1 += (A01 * e0 + A11 * e1 + A12 * e2) + (B10 * e3 + B11 * e4 + B12 * e5) + U1 * ud
+            P2 += (A02 * e0 + A12 * e1 + A22 * e2) + (B20 * e3 + B21 * e4 + B22 * e5) + U2 * ud
+            P3 += (B00 * e0 + B10 * e1 + B20 * e2) + (C00 * e3 + C01 * e4 + C02 * e5) + U3 * ud
+            P4 += (B01 * e0 + B11 * e1 + B21 * e2) + (C01 * e3 + C11 * e4 + C12 * e5) + U4 * ud
+            P5 += (B02 * e0 + B12 * e1 + B22 * e2) + (C02 * e3 + C12 * e4 + C22 * e5) + U5 * ud
+    # -- pass 3, outward, from the base acceleration -gravity
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    a3 = -gravity[0]
+    a4 = -gravity[1]
+    a5 = -gravity[2]
+    for i in range(n):
+        k = o_c + 6 * i
+        a0 += work[k]
+        a1 += work[k + 1]
+        a2 += work[k + 2]
+        a3 += work[k + 3]
+        a4 += work[k + 4]
+        a5 += work[k + 5]
+        k = o_u + 6 * i
+        qdd = (
+            work[o_x + i]
+            - ((work[k] * a0 + work[k + 1] * a1 + work[k + 2] * a2)
+               + (work[k + 3] * a3 + work[k + 4] * a4 + work[k + 5] * a5))
+        ) * work[o_d + i]
+        ddq_out[i] = qdd
+        k = o_s + 6 * i
+        a0 += work[k] * qdd
+        a1 += work[k + 1] * qdd
+        a2 += work[k + 2] * qdd
+        a3 += work[k + 3] * qdd
+        a4 += work[k + 4] * qdd
+        a5 += work[k + 5] * qdd
 
 
 # ---------------------------------------------------------------------------
@@ -631,7 +995,8 @@ def mass_matrix_derivatives(R0, p0, axis, mass, com, inertia, q, dM_out, work):
     For a serial chain with motion subspaces S_i and composite inertias
     Ic_j (base frame), and i <= j: ∂M_ij/∂q_k = 0 for k <= i,
     (S_i × S_k)·(Ic_j S_j) for i < k <= j, and
-    (S_i × S_k)·(Ic_k S_j) + (S_j × S_k)·(Ic_k S_i) for k > j.
+    (S_i × S_k)·(Ic_k S_j) + (S_j × S_k)·(Ic_k S_i) for k > j.  The armature
+    is constant and does not enter.
     """
     n = q.shape[0]
     _, _, _, _, _, _, _, _, _, o_m, _, _, _ = _offsets(n)
@@ -647,7 +1012,8 @@ def coriolis_matrix(R0, p0, axis, mass, com, inertia, q, dq, C_out, work):
 
     C_ij = Σ_k ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) q̇_k with the analytic
     mass-matrix derivatives of :func:`mass_matrix_derivatives`; C q̇ equals the
-    velocity terms of RNEA and Ṁ − 2C is skew-symmetric.  Writes ``C_out`` (n, n).
+    velocity terms of RNEA and Ṁ − 2C is skew-symmetric (the constant armature
+    does not enter C).  Writes ``C_out`` (n, n).
     """
     n = q.shape[0]
     _, _, _, _, _, _, _, _, _, o_m, _, _, o_dm = _offsets(n)
@@ -670,14 +1036,14 @@ def coriolis_matrix(R0, p0, axis, mass, com, inertia, q, dq, C_out, work):
 
 
 def kinetic_energy(arrays: ChainArrays, q, dq) -> float:
-    """Kinetic energy ½ q̇ᵀ M(q) q̇."""
+    """Kinetic energy ½ q̇ᵀ (M(q) + diag(armature)) q̇ (links and reflected rotor inertias)."""
     q = np.ascontiguousarray(q, dtype=np.float64)
     dq = np.ascontiguousarray(dq, dtype=np.float64)
     n = q.shape[0]
     M = np.empty((n, n))
     mass_matrix(
-        arrays.R0, arrays.p0, arrays.axis, arrays.mass, arrays.com, arrays.inertia, q, M,
-        np.zeros(workspace_size(n)),
+        arrays.R0, arrays.p0, arrays.axis, arrays.mass, arrays.com, arrays.inertia,
+        arrays.armature, q, M, np.zeros(workspace_size(n)),
     )
     return 0.5 * float(dq @ M @ dq)
 
@@ -699,7 +1065,7 @@ def potential_energy(arrays: ChainArrays, q) -> float:
 
 
 def to_pinocchio(chain: Chain):
-    """Build an equivalent ``pinocchio.Model`` (revolute joints, same inertias and gravity)."""
+    """Build an equivalent ``pinocchio.Model`` (revolute joints, same inertias, armatures and gravity)."""
     import pinocchio as pin
 
     model = pin.Model()
@@ -725,4 +1091,5 @@ def to_pinocchio(chain: Chain):
         model.appendBodyToJoint(jid, inertia, pin.SE3.Identity())
         parent = jid
     model.gravity = pin.Motion(np.asarray(chain.gravity, dtype=np.float64).copy(), np.zeros(3))
+    model.armature = np.array([float(link.armature) for link in chain.links], dtype=np.float64)
     return model

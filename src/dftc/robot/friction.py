@@ -18,8 +18,12 @@ VISCOUS, COULOMB, POS_AMP, POS_FREQ, COULOMB_VEL = 0, 1, 2, 3, 4
 @njit(cache=True, inline="always")
 def friction_eq63(viscous, coulomb, pos_amp, pos_freq, coulomb_vel, q, dq):
     """F_i = viscous dq + pos_amp sin(pos_freq q) + coulomb sgn(dq), sgn -> tanh(dq / v_c) if v_c > 0."""
-    s = np.tanh(dq / coulomb_vel) if coulomb_vel > 0.0 else np.sign(dq)
-    return viscous * dq + pos_amp * np.sin(pos_freq * q) + coulomb * s
+    f = viscous * dq
+    if pos_amp != 0.0:           # terms a module does not have cost nothing
+        f += pos_amp * np.sin(pos_freq * q)
+    if coulomb != 0.0:
+        f += coulomb * (np.tanh(dq / coulomb_vel) if coulomb_vel > 0.0 else np.sign(dq))
+    return f
 
 
 def table(friction: list[dict]) -> np.ndarray:

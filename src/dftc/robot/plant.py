@@ -2,9 +2,9 @@
 
 A plant enters the compiled loop as two arguments ``(cf_params, chain)``:
 the closed-form 2-link arm passes ``chain = None``, a serial chain passes the
-tuple ``(R0, p0, axis, mass, com, inertia, gravity)``. numba prunes the
-``chain is None`` test at compile time, so each kind gets its own machine code
-without a run-time branch. Both kinds carry their chain arrays, which give the
+tuple ``(R0, p0, axis, mass, com, inertia, gravity, armature)`` (the ChainArrays
+order). numba prunes the ``chain is None`` test at compile time, so each kind
+gets its own machine code without a run-time branch. Both kinds carry their chain arrays, which give the
 local split of Eq (2) for any model.
 """
 from __future__ import annotations
@@ -42,7 +42,7 @@ class Plant:
         if self.kind == CLOSED_FORM_2LINK:
             return (self.cf_params, None)
         a = self.chain.arrays()
-        return (self.cf_params, (a.R0, a.p0, a.axis, a.mass, a.com, a.inertia, a.gravity))
+        return (self.cf_params, (a.R0, a.p0, a.axis, a.mass, a.com, a.inertia, a.gravity, a.armature))
 
     def workspace(self) -> np.ndarray:
         """Work array for ``accelerations``: the chain kernels' workspace plus, in its last n entries,
@@ -52,7 +52,8 @@ class Plant:
     def local_split(self) -> list[dict]:
         """The module-local terms of Eq (2) for every joint i: M_i and G_i(q_i) = a sin q_i + b cos q_i + c.
 
-        M_i(q_i) and G_i(q_i) are M_ii(q) and G_i(q) with every other joint at its zero position.
+        M_i(q_i) and G_i(q_i) are M_ii(q) and G_i(q) with every other joint at its zero position;
+        M_ii includes the joint's armature (M_ii + armature_i).
         In a serial chain of revolute joints M_ii does not depend on q_i, so M_i is a constant and
         C_i = 1/2 dM_i/dq_i dq_i = 0; rotating one joint moves its subtree's centre of mass on a
         circle, so G_i(q_i) is exactly a sinusoid plus a constant.
@@ -65,7 +66,7 @@ class Plant:
         out = []
         for i in range(n):
             q = np.zeros(n)
-            mass_matrix(a.R0, a.p0, a.axis, a.mass, a.com, a.inertia, q, M, work)
+            mass_matrix(a.R0, a.p0, a.axis, a.mass, a.com, a.inertia, a.armature, q, M, work)
             g_at = []
             for qi in (0.0, 0.5 * np.pi, np.pi):
                 q[i] = qi
@@ -107,5 +108,5 @@ def accelerations(cf_params, chain, work, friction, q, dq, tau, ddq):
     if chain is None:
         two_link_forward_dynamics(cf_params, q, dq, net, ddq)
     else:
-        forward_dynamics(chain[0], chain[1], chain[2], chain[3], chain[4], chain[5], chain[6],
+        forward_dynamics(chain[0], chain[1], chain[2], chain[3], chain[4], chain[5], chain[6], chain[7],
                          q, dq, net, ddq, work[:-n])

@@ -1,0 +1,147 @@
+"""Joint and link modules, and their assembly into a serial chain.
+
+A reconfigurable arm is a sequence of modules from the base outwards: a joint module (an
+actuated revolute joint: axis, rotor inertia and gear ratio, friction of Eq 63, torque limit),
+then one or more link modules rigidly attached to its output, then the next joint module, and
+so on. Link modules in a row are one rigid body (their masses and inertias are merged).
+
+Frames: a joint module's frame is placed at the end of the link before it (or at the base
+placement), rotated by that link's ``twist``; the joint turns about ``axis`` in that frame, and
+the link modules after it are expressed in it. A link module reaches from its start to its end
+by ``offset`` (its end is where the next module attaches); ``com`` and ``inertia`` are
+given in its own start frame, its end frame is rotated by ``twist`` (roll-pitch-yaw).
+
+The rotor inertia J_m seen through a gear of ratio N adds N^2 J_m to the joint's diagonal of
+M(q) (the armature). Friction is given at the joint output, as in Eq (63).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .chain import Chain, Link, rpy_to_matrix
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """An actuated revolute joint module."""
+
+    axis: tuple = (0.0, 0.0, 1.0)
+    rotor_inertia: float = 0.0        # J_m, motor side [kg m^2]
+    gear_ratio: float = 1.0           # N (output turns once per N motor turns)
+    torque_limit: float = math.inf    # |u| the actuator can deliver [N m]
+    friction: dict = field(default_factory=dict)   # Eq (63) at the output: viscous, coulomb, ...
+
+    @property
+    def armature(self) -> float:
+        """Reflected rotor inertia N^2 J_m [kg m^2]."""
+        return self.gear_ratio ** 2 * self.rotor_inertia
+
+
+@dataclass(frozen=True)
+class LinkSpec:
+    """A rigid link module."""
+
+    offset: tuple                     # start -> end, in the start frame [m]
+    mass: float                       # [kg]
+    com: tuple = (0.0, 0.0, 0.0)      # in the start frame [m]
+    inertia: tuple = (0.0, 0.0, 0.0)  # about the com, start-frame axes: principal (3,) or (3, 3)
+    twist: tuple = (0.0, 0.0, 0.0)    # roll-pitch-yaw of the end frame in the start frame [rad]
+
+
+class AssemblyError(ValueError):
+    """Modules that do not form a chain; the message names the module."""
+
+
+def _inertia(value, where: str) -> np.ndarray:
+    a = np.array(value, dtype=float)
+    if a.shape == (3,):
+        return np.diag(a)
+    if a.shape == (3, 3):
+        return a
+    raise AssemblyError(f"{where}.inertia: expected 3 principal moments or a 3x3 matrix, got shape {a.shape}")
+
+
+class _Body:
+    """A rigid body being accumulated in one frame: mass, first moment, inertia about the frame origin."""
+
+    def __init__(self):
+        self.count = 0
+        self.mass = 0.0
+        self.first = np.zeros(3)          # sum m c
+        self.inertia_o = np.zeros((3, 3))  # about the frame origin
+
+    def add(self, mass, com, inertia_c):
+        c = np.asarray(com, dtype=float)
+        self.count += 1
+        self.mass += mass
+        self.first += mass * c
+        self.inertia_o += inertia_c + mass * (float(c @ c) * np.eye(3) - np.outer(c, c))
+
+    def com_and_inertia(self):
+        c = self.first / self.mass
+        return c, self.inertia_o - self.mass * (float(c @ c) * np.eye(3) - np.outer(c, c))
+
+
+def assemble(modules: list, gravity=(0.0, 0.0, -9.81), base_xyz=(0.0, 0.0, 0.0),
+             base_rpy=(0.0, 0.0, 0.0), name: str = "modules") -> tuple[Chain, list[JointSpec]]:
+    """The serial chain of a module sequence, and its joint modules in order.
+
+    ``modules`` alternates JointSpec and one or more LinkSpec, starting with a joint and
+    ending with a link.
+    """
+    if not modules:
+        raise AssemblyError("modules: expected at least one joint module and one link module")
+    if not isinstance(modules[0], JointSpec):
+        raise AssemblyError("modules[0]: the first module must be a joint module (kind = \"joint\")")
+    if not isinstance(modules[-1], LinkSpec):
+        raise AssemblyError(f"modules[{len(modules) - 1}]: the last module must be a link module (kind = \"link\")")
+    joints: list[JointSpec] = []
+    links: list[Link] = []
+    place_R = rpy_to_matrix(base_rpy)          # where the next joint frame sits, in its parent's frame
+    place_p = np.array(base_xyz, dtype=float)
+    k = 0
+    while k < len(modules):
+        j = modules[k]
+        if not isinstance(j, JointSpec):
+            raise AssemblyError(f"modules[{k}]: expected a joint module here")
+        k += 1
+        body = _Body()
+        R = np.eye(3)          # current link module's start frame in the joint frame
+        p = np.zeros(3)
+        if k >= len(modules) or not isinstance(modules[k], LinkSpec):
+            raise AssemblyError(f"modules[{k - 1}]: a joint module must be followed by a link module")
+        while k < len(modules) and isinstance(modules[k], LinkSpec):
+            lk = modules[k]
+            if not (math.isfinite(lk.mass) and lk.mass >= 0.0):
+                raise AssemblyError(f"modules[{k}].mass: must be >= 0, got {lk.mass!r}")
+            Ic = _inertia(lk.inertia, f"modules[{k}]")
+            body.add(lk.mass, p + R @ np.asarray(lk.com, dtype=float), R @ Ic @ R.T)
+            p = p + R @ np.asarray(lk.offset, dtype=float)
+            R = R @ rpy_to_matrix(lk.twist)
+            k += 1
+        if not body.mass > 0.0:
+            raise AssemblyError(f"modules: the links after joint module {len(joints) + 1} have no mass")
+        if body.count == 1:      # one link module: its own numbers, untouched by the merge arithmetic
+            com, Ic = np.asarray(modules[k - 1].com, dtype=float), _inertia(modules[k - 1].inertia, "")
+        else:
+            com, Ic = body.com_and_inertia()
+        xyz, rpy = place_p, _matrix_to_rpy(place_R)
+        try:
+            links.append(Link(origin_xyz=xyz, origin_rpy=rpy, axis=np.asarray(j.axis, dtype=float),
+                              mass=body.mass, com=com, inertia=Ic, armature=j.armature))
+        except ValueError as exc:
+            raise AssemblyError(f"modules: joint module {len(joints) + 1}: {exc}") from None
+        joints.append(j)
+        place_R, place_p = R, p
+    return Chain(links=tuple(links), gravity=np.array(gravity, dtype=float), name=name), joints
+
+
+def _matrix_to_rpy(R: np.ndarray) -> np.ndarray:
+    """Roll-pitch-yaw with R = Rz(yaw) Ry(pitch) Rx(roll) (the inverse of rpy_to_matrix)."""
+    pitch = math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0]))
+    if math.hypot(R[0, 0], R[1, 0]) < 1e-12:     # gimbal lock: put everything in yaw
+        return np.array([0.0, pitch, math.atan2(-R[0, 1], R[1, 1])])
+    return np.array([math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0])])
