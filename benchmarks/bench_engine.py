@@ -272,7 +272,7 @@ def readme_block(r: dict) -> str:
         f"- a 600 s run at dt = 1e-4 s with the default recording peaks at {r['peak_mem_600s_mb']:.0f} MiB resident "
         f"(`peak_mem_600s_mb`); the same process after a 0.01 s run holds {r['peak_mem_0.01s_mb']:.0f} MiB "
         "(Python, numpy, numba, the compiled code);",
-        f"- cost against the number of joints n (arms from modules): "
+        "- cost against the number of joints n (arms from modules): "
         + ", ".join(f"{n}: {v:.1f}" for n, v in r["scaling_us_per_step"].items())
         + f" µs per step; log-log slope {r['scaling_loglog_slope_n4_12']:.2f} from 4 to 12 joints; the 6-DOF "
         f"modular arm runs {r['modular_6dof_real_time_factor']:.1f}× faster than real time on one core;",

@@ -51,18 +51,43 @@ def test_modular_config_a_is_the_config_a_chain():
         np.testing.assert_allclose(getattr(mods, name), getattr(ref, name), rtol=0, atol=1e-15)
 
 
-def test_modular_config_a_runs_the_chain_models_trajectory_exactly():
-    d = scenario.shipped("modular_config_a").with_simulation(duration=0.5).to_dict()
-    d["faults"][0]["onset"] = 0.2
-    mods = sim.simulate(scenario.from_dict(d))
-    raw = scenario.shipped("paper_config_a").with_simulation(duration=0.5).to_dict()
-    raw["faults"][0]["onset"] = 0.2
+def test_modular_config_a_runs_the_closed_form_trajectory_over_the_paper_run():
+    mods = sim.simulate(scenario.shipped("modular_config_a"))
+    raw = scenario.shipped("paper_config_a").to_dict()
+    closed = sim.simulate(scenario.from_dict(raw))
     raw["robot"]["model"] = "config_a_chain"
     chain = sim.simulate(scenario.from_dict(raw))
-    closed = sim.simulate(scenario.from_dict({**raw, "robot": {**raw["robot"], "model": "config_a"}}))
-    assert np.max(np.abs(mods.q - chain.q)) == 0.0 and np.max(np.abs(mods.u - chain.u)) == 0.0
-    # the chain kernels against the closed form of the same arm, across the fault onset
+    assert mods.steps == closed.steps == 200_000
+    assert np.array_equal(mods.q, chain.q) and np.array_equal(mods.u, chain.u)   # the same arm, bit for bit
+    # the chain kernels against the closed form, across the fault: measured 2.2e-16 rad over 20 s
     assert np.max(np.abs(chain.q - closed.q)) <= 1e-8
+
+
+def _modules_of(chain, joints):
+    """A chain written back as joint and link modules (each link's end is the next joint's origin)."""
+    links = chain.links
+    mods = []
+    for i, lk in enumerate(links):
+        nxt = links[i + 1] if i + 1 < len(links) else None
+        mods.append({"kind": "joint", "axis": lk.axis.tolist(), "friction": joints[i]["friction"]})
+        mods.append({"kind": "link", "mass": lk.mass, "com": lk.com.tolist(), "inertia": lk.inertia.tolist(),
+                     "offset": nxt.origin_xyz.tolist() if nxt else [0.0, 0.0, 0.0],
+                     "twist": nxt.origin_rpy.tolist() if nxt else [0.0, 0.0, 0.0]})
+    return {"modules": mods, "gravity": chain.gravity.tolist(),
+            "base": {"xyz": links[0].origin_xyz.tolist(), "rpy": links[0].origin_rpy.tolist()}}
+
+
+def test_config_b_from_modules_runs_the_models_trajectory_over_the_paper_run():
+    sc = scenario.shipped("paper_config_b")
+    raw = sc.to_dict()
+    raw["robot"] = _modules_of(sim.build(sc).plant.chain, sc.joints)
+    mods = scenario.from_dict(raw)
+    assert mods.robot == "modules" and mods.n_joints == 4
+    a, b = sim.build(mods).plant.chain.arrays(), sim.build(sc).plant.chain.arrays()
+    for x, y in zip(a, b):
+        assert np.array_equal(x, y)
+    tm, tb = sim.simulate(mods), sim.simulate(sc)
+    assert tm.steps == 200_000 and np.max(np.abs(tm.q - tb.q)) <= 1e-8
 
 
 def test_link_modules_in_a_row_are_one_rigid_body():

@@ -247,7 +247,7 @@ def synthetic_urdf(**override) -> str:
 
 def test_rotation_to_rpy_round_trip():
     from dftc.robot.chain import rpy_to_matrix
-    from dftc.robot.urdf import _matrix_to_rpy
+    from dftc.robot.rigid import matrix_to_rpy as _matrix_to_rpy
 
     rng = np.random.default_rng(3)
     cases = [rng.uniform(-np.pi, np.pi, size=3) for _ in range(200)]

@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .metrics import run_metrics
 from .outputs import write_run
 from .scenario import Scenario, shipped
 from .sim import simulate

@@ -410,7 +410,7 @@ def _robot(data, source: str) -> tuple[str, dict, list[dict]]:
 
 def _urdf_path(ref: str, source: str) -> str:
     """A shipped URDF name, or a path (relative paths from the scenario file's folder)."""
-    from .robot.urdf import SHIPPED_URDFS, shipped_urdf
+    from .robot.urdf import SHIPPED_URDFS
     if ref in SHIPPED_URDFS:
         return ref
     p = Path(ref)

@@ -5,7 +5,6 @@ inputs, so each result is bit-identical to running that scenario alone.
 """
 from __future__ import annotations
 
-import numpy as np
 from numba import njit, prange
 
 from .loop import run_loop

@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .chain import Chain, Link, rpy_to_matrix
+from .chain import Chain, Link
+from .rigid import CompositeBody, Frame
 
 
 @dataclass(frozen=True)
@@ -64,27 +65,6 @@ def _inertia(value, where: str) -> np.ndarray:
     raise AssemblyError(f"{where}.inertia: expected 3 principal moments or a 3x3 matrix, got shape {a.shape}")
 
 
-class _Body:
-    """A rigid body being accumulated in one frame: mass, first moment, inertia about the frame origin."""
-
-    def __init__(self):
-        self.count = 0
-        self.mass = 0.0
-        self.first = np.zeros(3)          # sum m c
-        self.inertia_o = np.zeros((3, 3))  # about the frame origin
-
-    def add(self, mass, com, inertia_c):
-        c = np.asarray(com, dtype=float)
-        self.count += 1
-        self.mass += mass
-        self.first += mass * c
-        self.inertia_o += inertia_c + mass * (float(c @ c) * np.eye(3) - np.outer(c, c))
-
-    def com_and_inertia(self):
-        c = self.first / self.mass
-        return c, self.inertia_o - self.mass * (float(c @ c) * np.eye(3) - np.outer(c, c))
-
-
 def assemble(modules: list, gravity=(0.0, 0.0, -9.81), base_xyz=(0.0, 0.0, 0.0),
              base_rpy=(0.0, 0.0, 0.0), name: str = "modules") -> tuple[Chain, list[JointSpec]]:
     """The serial chain of a module sequence, and its joint modules in order.
@@ -100,48 +80,36 @@ def assemble(modules: list, gravity=(0.0, 0.0, -9.81), base_xyz=(0.0, 0.0, 0.0),
         raise AssemblyError(f"modules[{len(modules) - 1}]: the last module must be a link module (kind = \"link\")")
     joints: list[JointSpec] = []
     links: list[Link] = []
-    place_R = rpy_to_matrix(base_rpy)          # where the next joint frame sits, in its parent's frame
-    place_p = np.array(base_xyz, dtype=float)
+    place = Frame.from_origin(np.asarray(base_xyz, dtype=float), np.asarray(base_rpy, dtype=float))
     k = 0
     while k < len(modules):
         j = modules[k]
         if not isinstance(j, JointSpec):
             raise AssemblyError(f"modules[{k}]: expected a joint module here")
         k += 1
-        body = _Body()
-        R = np.eye(3)          # current link module's start frame in the joint frame
-        p = np.zeros(3)
         if k >= len(modules) or not isinstance(modules[k], LinkSpec):
             raise AssemblyError(f"modules[{k - 1}]: a joint module must be followed by a link module")
+        body = CompositeBody()
+        start = Frame.identity()        # the current link module's start frame, in the joint frame
+        parts = []
         while k < len(modules) and isinstance(modules[k], LinkSpec):
             lk = modules[k]
             if not (math.isfinite(lk.mass) and lk.mass >= 0.0):
                 raise AssemblyError(f"modules[{k}].mass: must be >= 0, got {lk.mass!r}")
-            Ic = _inertia(lk.inertia, f"modules[{k}]")
-            body.add(lk.mass, p + R @ np.asarray(lk.com, dtype=float), R @ Ic @ R.T)
-            p = p + R @ np.asarray(lk.offset, dtype=float)
-            R = R @ rpy_to_matrix(lk.twist)
+            parts.append((np.asarray(lk.com, dtype=float), _inertia(lk.inertia, f"modules[{k}]")))
+            body.add(lk.mass, parts[-1][0], parts[-1][1], start)
+            start = start.compose(Frame.from_origin(np.asarray(lk.offset, dtype=float),
+                                                    np.asarray(lk.twist, dtype=float)))
             k += 1
         if not body.mass > 0.0:
             raise AssemblyError(f"modules: the links after joint module {len(joints) + 1} have no mass")
-        if body.count == 1:      # one link module: its own numbers, untouched by the merge arithmetic
-            com, Ic = np.asarray(modules[k - 1].com, dtype=float), _inertia(modules[k - 1].inertia, "")
-        else:
-            com, Ic = body.com_and_inertia()
-        xyz, rpy = place_p, _matrix_to_rpy(place_R)
+        # one link module keeps its own numbers, untouched by the merge arithmetic
+        com, Ic = parts[0] if len(parts) == 1 else body.com_and_inertia()
         try:
-            links.append(Link(origin_xyz=xyz, origin_rpy=rpy, axis=np.asarray(j.axis, dtype=float),
+            links.append(Link(origin_xyz=place.p, origin_rpy=place.rpy_angles(), axis=np.asarray(j.axis, dtype=float),
                               mass=body.mass, com=com, inertia=Ic, armature=j.armature))
         except ValueError as exc:
             raise AssemblyError(f"modules: joint module {len(joints) + 1}: {exc}") from None
         joints.append(j)
-        place_R, place_p = R, p
+        place = start
     return Chain(links=tuple(links), gravity=np.array(gravity, dtype=float), name=name), joints
-
-
-def _matrix_to_rpy(R: np.ndarray) -> np.ndarray:
-    """Roll-pitch-yaw with R = Rz(yaw) Ry(pitch) Rx(roll) (the inverse of rpy_to_matrix)."""
-    pitch = math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0]))
-    if math.hypot(R[0, 0], R[1, 0]) < 1e-12:     # gimbal lock: put everything in yaw
-        return np.array([0.0, pitch, math.atan2(-R[0, 1], R[1, 1])])
-    return np.array([math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0])])
