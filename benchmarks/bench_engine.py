@@ -140,6 +140,40 @@ def joint_step() -> dict:
     return joint_step_bench.measure(repeat=7)
 
 
+def _pure_compute_ceiling(repeat: int = 7) -> float:
+    """2-thread over 1-thread speedup of a prange kernel that only computes (no memory traffic):
+    what this machine's two cores give at best, measured like the batch (median of pairs)."""
+    import numba
+    from numba import njit, prange
+
+    @njit(parallel=True)
+    def kernel(n, m):
+        out = np.zeros(n)
+        for b in prange(n):
+            s, x = 0.0, 0.1 * b
+            for _ in range(m):
+                x += 1e-7
+                s += np.exp(-x) * np.sin(x)
+            out[b] = s
+        return out
+
+    kernel(2, 10)
+    previous = numba.get_num_threads()
+    ratios = []
+    try:
+        for _ in range(repeat):
+            pair = {}
+            for threads in (1, 2):
+                numba.set_num_threads(threads)
+                t0 = time.perf_counter()
+                kernel(16, 500_000)
+                pair[threads] = time.perf_counter() - t0
+            ratios.append(pair[1] / pair[2])
+    finally:
+        numba.set_num_threads(previous)
+    return float(np.median(ratios))
+
+
 def batch(n_runs: int = 16, duration: float = 2.0, repeat: int = 7) -> dict:
     from dftc.batch import simulate_many
     base = scenario.shipped("paper_config_a").to_dict()
@@ -174,7 +208,8 @@ def batch(n_runs: int = 16, duration: float = 2.0, repeat: int = 7) -> dict:
             "batch_scenario_steps_per_s": steps / walls[2],
             "batch_speedup_2cores": float(np.median(ratios)),
             "batch_speedup_2cores_best_over_best": walls[1] / walls[2],
-            "batch_speedup_over_one_by_one": serial / walls[2]}
+            "batch_speedup_over_one_by_one": serial / walls[2],
+            "machine_speedup_2cores_pure_compute": _pure_compute_ceiling()}
 
 
 _MEMORY = """
@@ -267,8 +302,8 @@ def readme_block(r: dict) -> str:
         f"(`joint_step_us_compiled`), {r['joint_step_us_python']:.1f} µs through `JointModule.step` "
         "(`joint_step_us_python`);",
         f"- a batch of {r['batch_runs']} runs: {r['batch_scenario_steps_per_s']:.3g} scenario-steps per second on "
-        f"2 threads, {r['batch_speedup_2cores']:.2f} × the same batch on 1 thread (`batch_speedup_2cores`), "
-        f"bit-identical to single runs;",
+        f"2 threads, {r['batch_speedup_2cores']:.2f} × the same batch on 1 thread (`batch_speedup_2cores`; a "
+        f"compute-only kernel gains {r['machine_speedup_2cores_pure_compute']:.2f} here), bit-identical to single runs;",
         f"- a 600 s run at dt = 1e-4 s with the default recording peaks at {r['peak_mem_600s_mb']:.0f} MiB resident "
         f"(`peak_mem_600s_mb`); the same process after a 0.01 s run holds {r['peak_mem_0.01s_mb']:.0f} MiB "
         "(Python, numpy, numba, the compiled code);",
@@ -348,7 +383,9 @@ def markdown(r: dict) -> str:
         f"{r['batch_scenario_steps_per_s']:.3g} scenario-steps per second on 2 threads; speedup 2 threads over 1 "
         f"(`batch_speedup_2cores`, median of the back-to-back pairs): {r['batch_speedup_2cores']:.2f} "
         f"(best over best: {r['batch_speedup_2cores_best_over_best']:.2f}); over one by one: "
-        f"{r['batch_speedup_over_one_by_one']:.2f}.", "",
+        f"{r['batch_speedup_over_one_by_one']:.2f}. For scale, a kernel that only computes (no memory traffic) "
+        f"gains {r['machine_speedup_2cores_pure_compute']:.2f} from the second core on this machine, measured the "
+        "same way.", "",
         "## Cost against the number of joints", "",
         "Arms of n joints assembled from modules (benchmarks/bench_scaling.py), the paper's controller on every "
         "joint, 1 s simulated, best of 3:", "",

@@ -17,9 +17,18 @@ def test_config_a_local_terms_are_the_closed_form_ones():
         assert s["grav_const"] == pytest.approx(0.0, abs=1e-9)
 
 
-@pytest.mark.parametrize("model", ["config_a_chain", "config_b"])
+def _plant(name):
+    """A named model's plant, or the plant a shipped scenario builds (modules, URDF)."""
+    if name in ("config_a_chain", "config_b"):
+        return build_plant(name, np.zeros((4 if name == "config_b" else 2, 5)))
+    from dftc import scenario, sim
+    return sim.build(scenario.shipped(name)).plant
+
+
+@pytest.mark.parametrize("model", ["config_a_chain", "config_b", "modular_3dof", "modular_5dof", "modular_6dof",
+                                   "ur5_arm", "panda_arm"])
 def test_local_terms_match_the_full_model_with_other_joints_at_zero(model):
-    plant = build_plant(model, np.zeros((4 if model == "config_b" else 2, 5)))
+    plant = _plant(model)
     a = plant.chain.arrays()
     n = plant.n
     work = np.zeros(workspace_size(n))
