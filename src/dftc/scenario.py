@@ -261,7 +261,13 @@ class Scenario:
         return from_dict(raw, self.source)
 
     def _robot_table(self) -> dict:
-        return _robot_table_of(self)
+        """The [robot] table as a scenario file writes it."""
+        table = copy.deepcopy(self.robot_spec)
+        if "modules" not in table:          # modules carry their own joint properties
+            table["joints"] = copy.deepcopy(self.joints)
+        if table.get("tip_link", 0) is None:
+            del table["tip_link"]
+        return table
 
     def to_dict(self) -> dict:
         sim = {k: v for k, v in self.simulation.items() if v is not None}
@@ -274,15 +280,6 @@ class Scenario:
         if not self.description:  # optional; from_dict fills "" but rejects it when given
             del raw["description"]
         return raw
-
-
-def _robot_table_of(sc: "Scenario") -> dict:
-    table = copy.deepcopy(sc.robot_spec)
-    if "modules" not in table:
-        table["joints"] = copy.deepcopy(sc.joints)
-    if table.get("tip_link", 0) is None:
-        del table["tip_link"]
-    return table
 
 
 def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
@@ -402,7 +399,7 @@ def _robot(data, source: str) -> tuple[str, dict, list[dict]]:
                    {**JOINT_PROPS, "torque_limit": (_limit, limits[i])})
         j["friction"] = _table(f"robot.joints[{i}].friction", j["friction"] or {}, FRICTION)
         joints.append(j)
-    if label in ("config_a",) and any(j["rotor_inertia"] > 0.0 for j in joints):
+    if label == "config_a" and any(j["rotor_inertia"] > 0.0 for j in joints):
         raise ScenarioError("robot.joints: the closed-form model config_a has no rotor inertia; "
                             "use model = \"config_a_chain\" for rotor_inertia > 0")
     return label, t, joints
