@@ -10,6 +10,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from .scenario import SHIPPED
+
 EXIT_DIVERGED = 1
 EXIT_BAD_INPUT = 2
 
@@ -30,7 +32,7 @@ def _parser() -> argparse.ArgumentParser:
         "Several files run as one parallel batch; they must share the robot model, the networks and "
         "the time grid (dt, duration, control_period, record_every, max_samples)."))
     r.add_argument("scenario", nargs="+",
-                   help="scenario file (.toml), or the name of a shipped one (paper_config_a, paper_config_b)")
+                   help="scenario file (.toml), or the name of a shipped one (" + ", ".join(SHIPPED) + ")")
     r.add_argument("--threads", type=int, default=None, help="cores for a batch (default: all)")
     r.add_argument("--out", default="out", help="output folder (default: out)")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
