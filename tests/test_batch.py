@@ -77,7 +77,9 @@ def test_cli_runs_several_files_as_a_batch(tmp_path, capsys):
     assert main(["run", files[0], files[0], "--out", str(tmp_path / "o2")]) == 2
     assert "used twice" in capsys.readouterr().err
     assert main(["run", files[0], files[1], "--threads", "0"]) == 2
-    assert "--threads" in capsys.readouterr().err
+    assert "threads: must be a whole number in [1," in capsys.readouterr().err
+    assert main(["run", files[0], files[1], "--threads", "999"]) == 2
+    assert "got 999" in capsys.readouterr().err
 
 
 def test_recording_is_bounded_by_default():

@@ -45,6 +45,13 @@ def _check_compatible(scenarios: list[Scenario]) -> None:
                                  f"{first.simulation[key]!r} in one batch, got {sc.simulation[key]!r}")
 
 
+def _same_arm(a: tuple, b: tuple) -> bool:
+    """Two Plant.compiled() tuples describe the same rigid-body model."""
+    if not np.array_equal(a[0], b[0]) or (a[1] is None) != (b[1] is None):
+        return False
+    return a[1] is None or all(np.array_equal(x, y) for x, y in zip(a[1], b[1]))
+
+
 def _stack_trajectories(built) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     K = max(b.trajectory[0].shape[1] for b in built)
     n = built[0].plant.n
@@ -62,14 +69,13 @@ def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list
     Each Trace's ``wall_time_s`` is its share of the call's wall time (wall time / B).
     """
     _check_compatible(scenarios)
+    limit = numba.config.NUMBA_NUM_THREADS
+    if threads is not None and not 1 <= threads <= limit:
+        raise BatchError(f"threads: must be a whole number in [1, {limit}] (the cores numba may use), got {threads}")
     built = [build(sc) for sc in scenarios]
     b0 = built[0]
-    ref = b0.plant.compiled()
     for k, b in enumerate(built[1:], start=1):
-        same = np.array_equal(b.plant.cf_params, ref[0]) and (ref[1] is None) == (b.plant.compiled()[1] is None)
-        if same and ref[1] is not None:
-            same = all(np.array_equal(x, y) for x, y in zip(b.plant.compiled()[1], ref[1]))
-        if not same:
+        if not _same_arm(b.plant.compiled(), b0.plant.compiled()):
             raise BatchError(f"scenarios[{k}].robot: one batch runs one arm; its links or rotor inertias differ "
                              "from the first scenario's")
     B, n = len(built), b0.plant.n

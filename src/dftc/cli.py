@@ -64,8 +64,6 @@ def _run(args) -> int:
     from .batch import BatchError, simulate_many
     from .outputs import write_run
     from .sim import simulate
-    if args.threads is not None and args.threads < 1:
-        raise BatchError(f"--threads: must be a whole number >= 1, got {args.threads}")
     scenarios = [_load(ref) for ref in args.scenario]
     names = [sc.name for sc in scenarios]
     for k, name in enumerate(names):
