@@ -361,6 +361,8 @@ class ReferenceLoop:
                      for i in range(self.n)]
         self.cf = tuple(float(v) for v in b.plant.cf_params)
         self.fric = [tuple(float(v) for v in row) for row in b.plant.friction]
+        if any(f.get("kind", "expression") != "expression" for f in scenario.faults):
+            raise ValueError(f"ReferenceLoop covers expression faults only")
         self.faults = [(f["joint"] - 1, float(f["onset"]), onset_step(f["onset"], self.dt), prog)
                        for f, prog in zip(scenario.faults, scenario.programs)]
         self.q0 = [float(v) for v in b.q0]

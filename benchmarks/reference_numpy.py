@@ -264,6 +264,8 @@ class NumpyReferenceLoop:
         self.offsets = np.array(offsets, dtype=float)
         self.cf = np.array(b.plant.cf_params, dtype=float)
         self.fric = np.array(b.plant.friction, dtype=float)
+        if any(f.get("kind", "expression") != "expression" for f in scenario.faults):
+            raise ValueError(f"NumpyReferenceLoop covers expression faults only")
         self.faults = [(f["joint"] - 1, float(f["onset"]), onset_step(f["onset"], self.dt), prog)
                        for f, prog in zip(scenario.faults, scenario.programs)]
         self.q0 = np.array(b.q0, dtype=float)

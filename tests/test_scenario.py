@@ -61,7 +61,7 @@ def test_config_a_values(config_a):
     # Eq (65): q1d = 0.5 cos t + 0.2 sin 3t
     assert sc.trajectory[0] == {"offset": 0.0, "cos": [[0.5, 1.0]], "sin": [[0.2, 3.0]]}
     # Eq (67)
-    assert sc.faults == [{"joint": 1, "onset": 6.0, "expression": "8"}]
+    assert sc.faults == [{"joint": 1, "onset": 6.0, "kind": "expression", "expression": "8"}]
     assert len(sc.programs) == 1
     assert sc.programs[0].evaluate(0.3, -1.0, 7.0, 1.0) == 8.0
     assert sc.simulation["dt"] == 1e-4
@@ -79,7 +79,7 @@ def test_config_b_values(config_b):
     assert _paper_friction(sc.friction[3]) == {"viscous": 3.0, "position_amplitude": 2.0,
                                                "position_frequency": 1.0, "coulomb": 2.0}
     # Eq (68)
-    assert sc.faults == [{"joint": 1, "onset": 5.0, "expression": "10*sin(2*q)*dq"}]
+    assert sc.faults == [{"joint": 1, "onset": 5.0, "kind": "expression", "expression": "10*sin(2*q)*dq"}]
     assert sc.programs[0].evaluate(0.25, 2.0, 6.0, 1.0) == pytest.approx(10 * 0.479425538604203 * 2.0)
 
 

@@ -180,10 +180,19 @@ TRAJECTORY = {
     "cos": (_pairs, []),
     "sin": (_pairs, []),
 }
-FAULT = {
-    "joint": (_int(1, 64), REQUIRED),
-    "onset": (_num(0.0), REQUIRED),
-    "expression": (_str, REQUIRED),
+FAULT_BASE = {"joint": (_int(1, 64), REQUIRED), "onset": (_num(0.0), REQUIRED)}
+FAULT_KINDS = {   # the fault library; every kind's own keys (docs: README, faults.py)
+    "expression": {"expression": (_str, REQUIRED)},
+    "bias": {"value": (_num(), REQUIRED)},
+    "incipient": {"value": (_num(), REQUIRED), "ramp": (_num(0.0, lo_open=True), REQUIRED)},
+    "intermittent": {"value": (_num(), REQUIRED), "period": (_num(0.0, lo_open=True), REQUIRED),
+                     "duty": (_num(0.0, 1.0, lo_open=True, hi_open=True), REQUIRED)},
+    "oscillatory": {"amplitude": (_num(), REQUIRED), "frequency": (_num(0.0, lo_open=True), REQUIRED),
+                    "phase": (_num(), 0.0)},
+    "loss_of_effectiveness": {"k": (_num(0.0, 1.0), REQUIRED)},
+    "stuck": {},
+    "free_swinging": {},
+    "saturation": {"limit": (_num(0.0, lo_open=True), REQUIRED)},
 }
 SIMULATION = {
     "dt": (_num(1e-6, 1e-2), 1e-4),
@@ -306,11 +315,14 @@ def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
 
     faults, programs = [], []
     for k, f in enumerate(_list_of_tables("faults", raw.get("faults", []))):
-        f = _table(f"faults[{k}]", f, FAULT)
+        kind = f.get("kind", "expression" if "expression" in f else None)
+        if kind not in FAULT_KINDS:
+            raise ScenarioError(f"faults[{k}].kind: must be one of {', '.join(map(repr, FAULT_KINDS))}, got {kind!r}")
+        f = _table(f"faults[{k}]", f, {**FAULT_BASE, "kind": (_choice(*FAULT_KINDS), kind), **FAULT_KINDS[kind]})
         if f["joint"] > n:
             raise ScenarioError(f"faults[{k}].joint: must be in [1, {n}], got {f['joint']}")
         try:
-            programs.append(expr.parse(f["expression"]))
+            programs.append(expr.parse(f["expression"] if kind == "expression" else "0"))
         except expr.ExpressionError as exc:
             raise ScenarioError(f"faults[{k}].expression: {exc}") from None
         faults.append(f)
