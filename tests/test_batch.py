@@ -56,7 +56,7 @@ def test_incompatible_batches_are_refused_naming_the_field():
     a = scenario.shipped("paper_config_a").with_simulation(duration=0.1)
     with pytest.raises(BatchError, match=r"scenarios\[1\].simulation.dt"):
         simulate_many([a, a.with_simulation(dt=5e-5, control_period=1e-4)])
-    with pytest.raises(BatchError, match=r"scenarios\[1\].robot.model"):
+    with pytest.raises(BatchError, match=r"scenarios\[1\].robot: one batch runs one arm"):
         simulate_many([a, scenario.shipped("paper_config_b").with_simulation(duration=0.1)])
     with pytest.raises(BatchError, match="at least one"):
         simulate_many([])

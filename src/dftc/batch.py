@@ -33,8 +33,8 @@ def _check_compatible(scenarios: list[Scenario]) -> None:
     first = scenarios[0]
     for k, sc in enumerate(scenarios[1:], start=1):
         if sc.robot != first.robot:
-            raise BatchError(f"scenarios[{k}].robot.model: must equal the first scenario's "
-                             f"{first.robot!r} in one batch, got {sc.robot!r}")
+            raise BatchError(f"scenarios[{k}].robot: one batch runs one arm, the first scenario's "
+                             f"{first.robot!r}; got {sc.robot!r}")
         if sc.n_joints != first.n_joints:
             raise BatchError(f"scenarios[{k}].robot: {sc.n_joints} joints, the first scenario has {first.n_joints}")
         if sc.networks != first.networks:
