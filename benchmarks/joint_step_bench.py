@@ -18,10 +18,10 @@ from dftc.trajectory import reference
 
 
 @njit(cache=True)
-def _replay(p, x, q, dq, qd, dqd, ddqd, fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, scratch, Ts, u):
+def _replay(p, x, q, dq, qd, dqd, ddqd, fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, shared, scratch, Ts, u):
     for k in range(q.shape[0]):
         u[k] = joint_step(p, x, q[k], dq[k], qd[k], dqd[k], ddqd[k],
-                          fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, scratch, Ts)
+                          fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, shared, scratch, Ts)
 
 
 def signals(duration: float = 2.0, joint: int = 0):

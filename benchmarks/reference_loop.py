@@ -336,6 +336,26 @@ def rk4_step(cf, fric, faults, t, q, dq, u, dt, k):
 # the closed loop
 # ---------------------------------------------------------------------------------------------
 
+def take_inputs(loop, scenario):
+    """Set what both references take from ``dftc.sim.build(scenario)`` on ``loop`` (scenario, timing,
+    faults as (joint, onset, onset step, program)); returns the Built. Configuration A and
+    expression faults only."""
+    b = sim.build(scenario)
+    who = type(loop).__name__
+    if b.plant.n != 2 or b.plant.kind != 0:
+        raise ValueError(f"{who} covers the closed-form 2-link plant (robot.model = 'config_a')")
+    if any(f.get("kind", "expression") != "expression" for f in scenario.faults):
+        raise ValueError(f"{who} covers expression faults only")
+    loop.scenario, loop.built, loop.n = scenario, b, 2
+    loop.dt = float(scenario.simulation["dt"])
+    loop.ctrl_every = int(b.ctrl_every)
+    loop.Ts = loop.dt * loop.ctrl_every
+    loop.n_steps = int(b.n_steps)
+    loop.faults = [(f["joint"] - 1, float(f["onset"]), onset_step(f["onset"], loop.dt), prog)
+                   for f, prog in zip(scenario.faults, scenario.programs)]
+    return b
+
+
 class ReferenceLoop:
     """Configuration A's closed loop in plain Python; inputs from ``dftc.sim.build(scenario)``.
 
@@ -344,16 +364,7 @@ class ReferenceLoop:
     """
 
     def __init__(self, scenario):
-        b = sim.build(scenario)
-        if b.plant.n != 2 or b.plant.kind != 0:
-            raise ValueError("ReferenceLoop covers the closed-form 2-link plant (robot.model = 'config_a')")
-        self.scenario = scenario
-        self.built = b
-        self.n = 2
-        self.dt = float(scenario.simulation["dt"])
-        self.ctrl_every = int(b.ctrl_every)
-        self.Ts = self.dt * self.ctrl_every
-        self.n_steps = int(b.n_steps)
+        b = take_inputs(self, scenario)
         self.params = [[float(v) for v in row] for row in b.params]
         self.nets = _Nets(b.networks)
         terms, counts, offsets = b.trajectory
@@ -361,10 +372,6 @@ class ReferenceLoop:
                      for i in range(self.n)]
         self.cf = tuple(float(v) for v in b.plant.cf_params)
         self.fric = [tuple(float(v) for v in row) for row in b.plant.friction]
-        if any(f.get("kind", "expression") != "expression" for f in scenario.faults):
-            raise ValueError(f"ReferenceLoop covers expression faults only")
-        self.faults = [(f["joint"] - 1, float(f["onset"]), onset_step(f["onset"], self.dt), prog)
-                       for f, prog in zip(scenario.faults, scenario.programs)]
         self.q0 = [float(v) for v in b.q0]
         self.dq0 = [float(v) for v in b.dq0]
         self.states = np.zeros((self.n, self.nets.width))

@@ -28,12 +28,14 @@ from __future__ import annotations
 import math
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from dftc import layout as L
-from dftc import sim
-from dftc.faults import onset_step
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from reference_loop import take_inputs  # noqa: E402  (the inputs both references read the same way)
 
 __all__ = ["NumpyReferenceLoop", "rbf", "reference", "friction", "mass_matrix", "coriolis",
            "gravity", "accelerations", "joint_step"]
@@ -246,16 +248,7 @@ class NumpyReferenceLoop:
     """
 
     def __init__(self, scenario):
-        b = sim.build(scenario)
-        if b.plant.n != 2 or b.plant.kind != 0:
-            raise ValueError("NumpyReferenceLoop covers the closed-form 2-link plant (robot.model = 'config_a')")
-        self.scenario = scenario
-        self.built = b
-        self.n = 2
-        self.dt = float(scenario.simulation["dt"])
-        self.ctrl_every = int(b.ctrl_every)
-        self.Ts = self.dt * self.ctrl_every
-        self.n_steps = int(b.n_steps)
+        b = take_inputs(self, scenario)
         self.params = np.array(b.params, dtype=float)
         self.nets = _Nets(b.networks)
         terms, counts, offsets = b.trajectory
@@ -264,10 +257,6 @@ class NumpyReferenceLoop:
         self.offsets = np.array(offsets, dtype=float)
         self.cf = np.array(b.plant.cf_params, dtype=float)
         self.fric = np.array(b.plant.friction, dtype=float)
-        if any(f.get("kind", "expression") != "expression" for f in scenario.faults):
-            raise ValueError(f"NumpyReferenceLoop covers expression faults only")
-        self.faults = [(f["joint"] - 1, float(f["onset"]), onset_step(f["onset"], self.dt), prog)
-                       for f, prog in zip(scenario.faults, scenario.programs)]
         self.q0 = np.array(b.q0, dtype=float)
         self.dq0 = np.array(b.dq0, dtype=float)
         self.states = self.initial_states()

@@ -96,7 +96,7 @@ def test_link_modules_in_a_row_are_one_rigid_body():
     a = LinkSpec(offset=(0.3, 0.0, 0.0), mass=2.0, com=(0.15, 0.0, 0.01), inertia=(0.002, 0.02, 0.02),
                  twist=(0.0, 0.0, 0.5))
     b = LinkSpec(offset=(0.2, 0.0, 0.0), mass=1.0, com=(0.1, 0.02, 0.0), inertia=(0.001, 0.005, 0.005))
-    chain2, _ = assemble([j, a, b, j, LinkSpec(offset=(0.1, 0, 0), mass=0.5, com=(0.05, 0, 0),
+    chain2 = assemble([j, a, b, j, LinkSpec(offset=(0.1, 0, 0), mass=0.5, com=(0.05, 0, 0),
                                                 inertia=(0.001, 0.001, 0.001))])
     assert chain2.n == 2
     model = pin.Model()

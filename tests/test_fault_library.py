@@ -109,3 +109,11 @@ def test_bad_faults_are_refused_naming_the_field(fault, needle):
     with pytest.raises(ScenarioError) as exc:
         scenario.from_dict(d)
     assert needle in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_the_schema_and_the_engine_know_the_same_kinds():
+    from dftc.faults import KINDS, PARAMETERS
+    from dftc.scenario import FAULT_KINDS
+    assert set(FAULT_KINDS) == set(KINDS)
+    for kind, keys in FAULT_KINDS.items():
+        assert tuple(k for k in keys if k != "expression") == PARAMETERS.get(kind, ()), kind

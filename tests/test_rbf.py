@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from dftc.joint import Networks
-from dftc.rbf import RBFLayout, rbf_eval, rbf_eval_grid2, same_axis
+from dftc.rbf import RBFLayout, rbf_eval, rbf_eval_grid2
 
 
 @pytest.mark.parametrize("shape", [(5, 5), (3, 7), (1, 4), (6, 1)])
@@ -18,7 +18,7 @@ def test_grid_kernel_equals_direct_evaluation(shape):
         rbf_eval_grid2(layout.axes[0], layout.axes[1], layout.inv_two_b2, x0, x1, grid, axis0, True)
         np.testing.assert_allclose(grid, direct, rtol=1e-14, atol=1e-300)
         one = RBFLayout.grid([(-1.5, 1.5, shape[0])], 1.0)      # the same axis as a 1-input network
-        assert same_axis(layout.axes[0], one.centres, layout.inv_two_b2[0], one.inv_two_b2[0])
+        assert one.is_axis_of(layout, 0)
         single = np.zeros(one.size)
         rbf_eval(one.centres, one.inv_two_b2, x0, 0.0, single)
         assert np.array_equal(axis0, single)                    # bit-identical: the shared g network
@@ -38,7 +38,7 @@ def test_a_different_g_axis_is_not_shared():
     f = RBFLayout.grid([(-1.5, 1.5, 5), (-4.0, 4.0, 5)], 1.0)
     for g in (RBFLayout.grid([(-1.5, 1.5, 4)], 1.0), RBFLayout.grid([(-1.5, 1.5, 5)], 0.5),
               RBFLayout.grid([(-1.0, 1.5, 5)], 1.0)):
-        assert not same_axis(f.axes[0], g.centres, f.inv_two_b2[0], g.inv_two_b2[0])
+        assert not g.is_axis_of(f, 0)
 
 
 def test_networks_refuse_a_scattered_f_layout():

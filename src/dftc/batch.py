@@ -13,11 +13,10 @@ import numba
 import numpy as np
 
 from .engine.batch import run_batch
-from .engine.loop import N_RECORDED
 from .faults import FaultTable
 from .robot.plant import local_array
 from .scenario import Scenario
-from .sim import build, initial_states, make_trace, record_every
+from .sim import build, initial_states, make_trace, record_buffers, record_every
 from .trace import Trace
 
 SHARED_SIMULATION = ("dt", "duration", "control_period", "record_every", "max_samples", "integrator")
@@ -78,12 +77,9 @@ def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list
         if not _same_arm(b.plant.compiled(), b0.plant.compiled()):
             raise BatchError(f"scenarios[{k}].robot: one batch runs one arm; its links or rotor inertias differ "
                              "from the first scenario's")
-    B, n = len(built), b0.plant.n
+    B = len(built)
     every = record_every(b0.scenario, b0.n_steps, b0.ctrl_every)
-    n_samples = (b0.n_steps + b0.ctrl_every - 1) // b0.ctrl_every
-    n_rec = (n_samples + every - 1) // every
-    rec_t = np.zeros((B, n_rec))
-    rec = np.zeros((B, N_RECORDED, n_rec, n))
+    rec_t, rec = record_buffers(b0, every, runs=(B,))
     faults = FaultTable.from_scenario([f for b in built for f in b.scenario.faults],
                                       [p for b in built for p in b.scenario.programs])
     fault_start = np.zeros(B + 1, dtype=np.int64)

@@ -16,16 +16,17 @@ from . import layout as L
 from .controller import controller_step
 from .local_model import f_nominal
 from .observer import observer_estimate, observer_propagate
-from .rbf import RBFLayout, rbf_eval, rbf_eval_grid2, same_axis
+from .rbf import RBFLayout, rbf_eval, rbf_eval_grid2
 
 
 @njit(cache=True, inline="always")
-def joint_step(p, x, q, dq, qd, dqd, ddqd, fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, scratch, Ts):
+def joint_step(p, x, q, dq, qd, dqd, ddqd, fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis, scratch, Ts):
     """One sample of joint i: DSMO estimate (Eq 26) -> torque (Eq 48), limited to the module's
     torque limit -> DSMO and weight updates (the observer sees the torque actually commanded).
 
     ``p`` and ``x`` are joint i's parameter and state rows; ``scratch`` is a work row; the
-    network arrays are Networks.arrays() (the f network as its two grid axes over q_i, dq_i).
+    network arrays are Networks.arrays() (the f network as its two grid axes over q_i, dq_i, and
+    whether the g network is f's q axis, so that its basis comes with f's).
     Returns the torque command u_i to hold until the next sample.
     """
     kf = fq.shape[0] * fdq.shape[0]
@@ -37,9 +38,8 @@ def joint_step(p, x, q, dq, qd, dqd, ddqd, fq, fdq, bf, cg, bg, cpo, bpo, cpc, b
     sig_g = scratch[kf:kf + kg]
     sig_po = scratch[kf + kg:kf + kg + kpo]
     sig_pc = scratch[kf + kg + kpo:kf + kg + kpo + kpc]
-    shared = same_axis(fq, cg, bf[0], bg[0])      # g on f's q axis (the default layouts): reuse it
-    rbf_eval_grid2(fq, fdq, bf, q, dq, sig_f, sig_g, shared)
-    if not shared:
+    rbf_eval_grid2(fq, fdq, bf, q, dq, sig_f, sig_g, g_on_f_axis)
+    if not g_on_f_axis:
         rbf_eval(cg, bg, q, 0.0, sig_g)
     f_nom = f_nominal(p, q, dq)
     fa_hat, v2s, g_hat_o, g_raw_o, e2 = observer_estimate(p, x, q, dq, sig_g, kg, thgo)
@@ -69,9 +69,11 @@ class Networks:
             raise ValueError("networks.f: must be a tensor grid over (q, dq) (RBFLayout.grid with two ranges)")
 
     def arrays(self):
-        """The arrays joint_step takes: f as its grid axes (q, dq) and widths, then (centres, widths) of g, p_obs, p_ctrl."""
+        """What joint_step takes: f as its grid axes (q, dq) and widths, (centres, widths) of g, p_obs,
+        p_ctrl, and whether g is f's q axis (decided once here, not at every step)."""
         return (self.f.axes[0], self.f.axes[1], self.f.inv_two_b2, self.g.centres, self.g.inv_two_b2,
-                self.p_obs.centres, self.p_obs.inv_two_b2, self.p_ctrl.centres, self.p_ctrl.inv_two_b2)
+                self.p_obs.centres, self.p_obs.inv_two_b2, self.p_ctrl.centres, self.p_ctrl.inv_two_b2,
+                self.g.is_axis_of(self.f, 0))
 
     @property
     def state_width(self) -> int:

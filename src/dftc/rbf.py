@@ -30,6 +30,13 @@ class RBFLayout:
         """1 / (2 b_d^2), the form the compiled kernel uses."""
         return 1.0 / (2.0 * self.widths**2)
 
+    def is_axis_of(self, other: "RBFLayout", dim: int) -> bool:
+        """True if this 1-input network is axis ``dim`` of the grid ``other`` (same centres, same width),
+        so that its basis equals that axis' factors exactly."""
+        return (self.centres.shape[1] == 1 and len(other.axes) > dim
+                and np.array_equal(self.centres[:, 0], other.axes[dim])
+                and self.inv_two_b2[0] == other.inv_two_b2[dim])
+
     @classmethod
     def grid(cls, ranges: list[tuple[float, float, int]], width_factor: float = 1.0) -> "RBFLayout":
         """A tensor grid: ``ranges[d] = (lo, hi, count)``; width = factor x spacing."""
@@ -77,17 +84,6 @@ def rbf_eval_grid2(axis0, axis1, inv_two_b2, x0, x1, out, axis0_out, keep_axis0)
             axis0_out[a] = e0
         for b in range(n1):
             out[a * n1 + b] = e0 * out[b]
-
-
-@njit(cache=True, inline="always")
-def same_axis(axis, centres, inv_a, inv_c):
-    """True if the 1-input network (centres (K, 1), 1/(2 b^2) ``inv_c``) is the grid axis ``axis``."""
-    if centres.shape[0] != axis.shape[0] or inv_a != inv_c:
-        return False
-    for k in range(axis.shape[0]):
-        if centres[k, 0] != axis[k]:
-            return False
-    return True
 
 
 @njit(cache=True, inline="always")

@@ -105,11 +105,12 @@ def record_every(sc: Scenario, n_steps: int, ctrl_every: int) -> int:
     return max(1, -(-n_samples // sim["max_samples"]))
 
 
-def record_buffers(b: Built, every: int) -> tuple[np.ndarray, np.ndarray]:
-    """(rec_t (N,), rec (14, N, n)) for the loop: 8 (14 n + 1) N bytes, N = ceil(samples / every)."""
+def record_buffers(b: Built, every: int, runs: tuple = ()) -> tuple[np.ndarray, np.ndarray]:
+    """(rec_t (*runs, N), rec (*runs, 14, N, n)) for the loop: 8 (14 n + 1) N bytes per run,
+    N = ceil(samples / every)."""
     n_samples = (b.n_steps + b.ctrl_every - 1) // b.ctrl_every
     n_rec = (n_samples + every - 1) // every
-    return np.zeros(n_rec), np.zeros((N_RECORDED, n_rec, b.plant.n))
+    return np.zeros((*runs, n_rec)), np.zeros((*runs, N_RECORDED, n_rec, b.plant.n))
 
 
 def loop_inputs(b: Built) -> tuple:

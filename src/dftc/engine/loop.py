@@ -44,7 +44,7 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
     ``rec`` (14, N, n) is filled.
     """
     terms, counts, offsets = traj
-    fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc = networks
+    fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis = networks
     n = q0.shape[0]
     Ts = dt * ctrl_every
     scratch = np.zeros(fq.shape[0] * fdq.shape[0] + cg.shape[0] + cpo.shape[0] + cpc.shape[0])
@@ -67,7 +67,7 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
                 qd, dqd, ddqd = reference(terms, counts, offsets, i, t)
                 qd_now[i] = qd
                 u[i] = joint_step(jp[i], js[i], q[i], dq[i], qd, dqd, ddqd,
-                                  fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, scratch, Ts)
+                                  fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis, scratch, Ts)
             record = sample % rec_every == 0 and n_rec < rec_t.shape[0]
             sample += 1
         # RK4 with the torque held over the step; stage 1 is also what a recorded sample needs

@@ -3,22 +3,23 @@ from __future__ import annotations
 
 from functools import lru_cache
 
+import dataclasses
+
 import numpy as np
 
 from . import friction as friction_mod
-from .chain import Chain, Link
+from .chain import Chain
 from .modules import JointSpec, LinkSpec, assemble
 from .plant import CHAIN, Plant, build_plant
 from .urdf import load_urdf, shipped_urdf, SHIPPED_URDFS
 
 
-def assemble_modules(spec: dict) -> tuple[Chain, list[JointSpec]]:
+def assemble_modules(spec: dict) -> Chain:
     """The chain of a validated ``robot.modules`` table (raises modules.AssemblyError)."""
     mods = []
     for m in spec["modules"]:
         if m["kind"] == "joint":
-            mods.append(JointSpec(axis=tuple(m["axis"]), rotor_inertia=m["rotor_inertia"], gear_ratio=m["gear_ratio"],
-                                  torque_limit=m["torque_limit"], friction=m["friction"]))
+            mods.append(JointSpec(axis=tuple(m["axis"]), rotor_inertia=m["rotor_inertia"], gear_ratio=m["gear_ratio"]))
         else:
             mods.append(LinkSpec(offset=tuple(m["offset"]), mass=m["mass"], com=tuple(m["com"]),
                                  inertia=np.array(m["inertia"], dtype=float), twist=tuple(m["twist"])))
@@ -37,8 +38,7 @@ def load_urdf_arm(spec: dict):
 
 
 def _with_armature(chain: Chain, armature: list[float]) -> Chain:
-    links = tuple(Link(origin_xyz=lk.origin_xyz, origin_rpy=lk.origin_rpy, axis=lk.axis, mass=lk.mass, com=lk.com,
-                       inertia=lk.inertia, armature=a) for lk, a in zip(chain.links, armature))
+    links = tuple(dataclasses.replace(lk, armature=a) for lk, a in zip(chain.links, armature))
     return Chain(links=links, gravity=chain.gravity, name=chain.name)
 
 
@@ -46,10 +46,9 @@ def plant_of(robot: str, spec: dict, joints: list[dict]) -> Plant:
     """The plant of a scenario's robot: ``robot`` the label, ``spec`` the [robot] table, ``joints``
     the joint modules' properties (friction; rotor inertia x gear ratio^2 as armature)."""
     friction = friction_mod.table([j["friction"] for j in joints])
+    if "modules" in spec:                          # the joint modules carry their own armature
+        return Plant(robot, CHAIN, assemble_modules(spec), np.zeros(8), friction)
     armature = [j["gear_ratio"] ** 2 * j["rotor_inertia"] for j in joints]
-    if "modules" in spec:
-        chain, _ = assemble_modules(spec)          # the modules carry their own armature
-        return Plant(robot, CHAIN, chain, np.zeros(8), friction)
     if "urdf" in spec:
         chain = _with_armature(load_urdf_arm(spec).chain, armature)
         return Plant(robot, CHAIN, chain, np.zeros(8), friction)

@@ -13,11 +13,14 @@ given in its own start frame, its end frame is rotated by ``twist`` (roll-pitch-
 
 The rotor inertia J_m seen through a gear of ratio N adds N^2 J_m to the joint's diagonal of
 M(q) (the armature). Friction is given at the joint output, as in Eq (63).
+
+``assemble`` builds the mechanics (a Chain); a joint module's friction and torque limit are joint
+properties of the scenario, read by the plant and by the module's own controller.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -27,13 +30,12 @@ from .rigid import CompositeBody, Frame
 
 @dataclass(frozen=True)
 class JointSpec:
-    """An actuated revolute joint module."""
+    """The mechanics of an actuated revolute joint module (its friction and torque limit are
+    joint properties of the scenario, which the plant and the module's controller read)."""
 
     axis: tuple = (0.0, 0.0, 1.0)
     rotor_inertia: float = 0.0        # J_m, motor side [kg m^2]
     gear_ratio: float = 1.0           # N (output turns once per N motor turns)
-    torque_limit: float = math.inf    # |u| the actuator can deliver [N m]
-    friction: dict = field(default_factory=dict)   # Eq (63) at the output: viscous, coulomb, ...
 
     @property
     def armature(self) -> float:
@@ -66,8 +68,8 @@ def _inertia(value, where: str) -> np.ndarray:
 
 
 def assemble(modules: list, gravity=(0.0, 0.0, -9.81), base_xyz=(0.0, 0.0, 0.0),
-             base_rpy=(0.0, 0.0, 0.0), name: str = "modules") -> tuple[Chain, list[JointSpec]]:
-    """The serial chain of a module sequence, and its joint modules in order.
+             base_rpy=(0.0, 0.0, 0.0), name: str = "modules") -> Chain:
+    """The serial chain of a module sequence.
 
     ``modules`` alternates JointSpec and one or more LinkSpec, starting with a joint and
     ending with a link.
@@ -78,7 +80,6 @@ def assemble(modules: list, gravity=(0.0, 0.0, -9.81), base_xyz=(0.0, 0.0, 0.0),
         raise AssemblyError("modules[0]: the first module must be a joint module (kind = \"joint\")")
     if not isinstance(modules[-1], LinkSpec):
         raise AssemblyError(f"modules[{len(modules) - 1}]: the last module must be a link module (kind = \"link\")")
-    joints: list[JointSpec] = []
     links: list[Link] = []
     place = Frame.from_origin(np.asarray(base_xyz, dtype=float), np.asarray(base_rpy, dtype=float))
     k = 0
@@ -102,14 +103,13 @@ def assemble(modules: list, gravity=(0.0, 0.0, -9.81), base_xyz=(0.0, 0.0, 0.0),
                                                     np.asarray(lk.twist, dtype=float)))
             k += 1
         if not body.mass > 0.0:
-            raise AssemblyError(f"modules: the links after joint module {len(joints) + 1} have no mass")
+            raise AssemblyError(f"modules: the links after joint module {len(links) + 1} have no mass")
         # one link module keeps its own numbers, untouched by the merge arithmetic
         com, Ic = parts[0] if len(parts) == 1 else body.com_and_inertia()
         try:
             links.append(Link(origin_xyz=place.p, origin_rpy=place.rpy_angles(), axis=np.asarray(j.axis, dtype=float),
                               mass=body.mass, com=com, inertia=Ic, armature=j.armature))
         except ValueError as exc:
-            raise AssemblyError(f"modules: joint module {len(joints) + 1}: {exc}") from None
-        joints.append(j)
+            raise AssemblyError(f"modules: joint module {len(links) + 1}: {exc}") from None
         place = start
-    return Chain(links=tuple(links), gravity=np.array(gravity, dtype=float), name=name), joints
+    return Chain(links=tuple(links), gravity=np.array(gravity, dtype=float), name=name)
