@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
 
-.PHONY: reproduce test docs configurations bench clean
+.PHONY: reproduce test docs configurations evaluation bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +32,10 @@ docs: $(VENV)/.installed
 # the paper's parameters on every shipped arm -> docs/CONFIGURATIONS.md
 configurations: $(VENV)/.installed
 	$(BIN)/dftc configurations --out $(OUT)/configurations --docs docs
+
+# every controller, gain regime and observer level on the paper's and library faults -> docs/EVALUATION.md
+evaluation: $(VENV)/.installed
+	$(BIN)/dftc evaluate --out $(OUT)/evaluation --docs docs
 
 clean:
 	rm -rf $(OUT) .pytest_cache

@@ -20,7 +20,7 @@ from dftc.trajectory import reference
 @njit(cache=True)
 def _replay(p, x, q, dq, qd, dqd, ddqd, fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, shared, scratch, Ts, u):
     for k in range(q.shape[0]):
-        u[k] = joint_step(p, x, q[k], dq[k], qd[k], dqd[k], ddqd[k],
+        u[k] = joint_step(p, x, q[k], dq[k], qd[k], dqd[k], ddqd[k], 0.0, 0.0, 0.0,
                           fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, shared, scratch, Ts)
 
 

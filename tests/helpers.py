@@ -1,6 +1,8 @@
 """Small shared test utilities."""
 import json
 
+from dftc import cli
+
 
 def rk4(f, x0, dt, steps):
     """Classic fixed-step RK4 for x' = f(x), an integrator independent of the engine's."""
@@ -31,3 +33,13 @@ def _toml_value(v) -> str:
 def to_toml(raw: dict) -> str:
     """A scenario dict as TOML text (every table inline; enough for this schema)."""
     return "".join(f"{json.dumps(k)} = {_toml_value(v)}\n" for k, v in raw.items())
+
+
+def run_main(argv, capsys):
+    """main(argv) -> (exit code, stdout, stderr); argparse's SystemExit is turned into its code."""
+    try:
+        code = cli.main([str(a) for a in argv])
+    except SystemExit as exc:
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err

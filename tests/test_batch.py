@@ -71,7 +71,7 @@ def test_cli_runs_several_files_as_a_batch(tmp_path, capsys):
         path.write_text(to_toml(d))
         files.append(str(path))
     assert main(["run", *files, "--out", str(tmp_path / "out"), "--no-figures", "--threads", "2"]) == 0
-    assert "batch of 2 runs" in capsys.readouterr().out
+    assert "batch of 4 runs (2 fault-free twins for detection)" in capsys.readouterr().out
     for k in range(2):
         assert (tmp_path / "out" / f"variant_{k}" / "metrics.json").exists()
     assert main(["run", files[0], files[0], "--out", str(tmp_path / "o2")]) == 2

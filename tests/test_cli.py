@@ -13,7 +13,7 @@ import pytest
 
 from dftc import cli
 
-from helpers import to_toml
+from helpers import run_main, to_toml
 from dftc.scenario import load, shipped
 
 JOINT_KEYS = {"joint", "faulty", "fault_onset", "tracking_rmse_pre", "tracking_rmse_post",
@@ -32,16 +32,6 @@ def write_scenario(path, raw: dict):
 
 def raw_a() -> dict:
     return shipped("paper_config_a").to_dict()
-
-
-def run_main(argv, capsys):
-    """main(argv) -> (exit code, stdout, stderr); argparse's SystemExit is turned into its code."""
-    try:
-        code = cli.main([str(a) for a in argv])
-    except SystemExit as exc:
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def assert_one_error_line(err: str) -> str:
@@ -306,3 +296,25 @@ def test_run_four_joints(tmp_path, capsys):
     assert code == 0, err
     with np.load(tmp_path / "out" / "paper_config_b" / "trace.npz") as z:
         _check_trace(z, 500, 4)
+
+
+def test_run_reports_detection_from_its_fault_free_twin(tmp_path, capsys):
+    """A run with faults also runs its fault-free twin (same batch) for the FDI thresholds."""
+    raw = raw_a()
+    raw["name"] = "sensed_a"
+    raw["faults"][0]["onset"] = 1.2
+    raw["observer"]["level"] = "torque_sensor"
+    raw["simulation"].update(duration=1.5)
+    p = write_scenario(tmp_path / "sensed.toml", raw)
+    code, out, err = run_main(["run", p, "--out", tmp_path / "o", "--no-figures"], capsys)
+    assert code == 0, err
+    assert "1 fault-free twins" in out
+    assert not (tmp_path / "o" / "sensed_a_nofault").exists()      # the twin only sets thresholds
+    det = json.loads((tmp_path / "o" / "sensed_a" / "metrics.json").read_text())["detection"]
+    assert det["isolated_joint"] == 1 and det["false_alarms"] == 0
+    assert 0.0 <= det["joints"][0]["detection_delay"] <= 0.05
+    assert det["joints"][1]["detection_delay"] is None
+    assert det["thresholds"] == [raw.get("fdi", {}).get("floor", 0.1)] * 2   # sensor residual is ~0 fault-free
+    code, out, err = run_main(["run", p, "--out", tmp_path / "n", "--no-figures", "--no-detection"], capsys)
+    assert code == 0, err
+    assert "detection" not in json.loads((tmp_path / "n" / "sensed_a" / "metrics.json").read_text())

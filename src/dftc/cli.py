@@ -1,4 +1,5 @@
-"""The command line: ``dftc run``, ``dftc reproduce``, ``dftc configurations``, ``dftc validate``.
+"""The command line: ``dftc run``, ``dftc reproduce``, ``dftc configurations``, ``dftc compare``,
+``dftc evaluate``, ``dftc validate``.
 
 Bad input ends with one line on stderr that names the field and what is
 allowed, and exit code 2. A run that diverges keeps what it computed, says
@@ -36,6 +37,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--threads", type=int, default=None, help="cores for a batch (default: all)")
     r.add_argument("--out", default="out", help="output folder (default: out)")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    r.add_argument("--no-detection", action="store_true",
+                   help="skip fault detection (by default each run with faults also runs its fault-free twin, "
+                        "which sets the detection thresholds; metrics.json then holds 'detection')")
     rp = sub.add_parser("reproduce", help="run the paper's two configurations and write report.md", description=(
         "Run the shipped scenarios paper_config_a and paper_config_b, their fault-free twins and a "
         "step-halving check; write figures, metrics and DIR/report.md."))
@@ -47,6 +51,21 @@ def _parser() -> argparse.ArgumentParser:
                                     "unchanged and a fault on a middle joint; write DIR/CONFIGURATIONS.md."))
     c.add_argument("--out", default="out/configurations", help="output folder (default: out/configurations)")
     c.add_argument("--docs", default=None, help="also write CONFIGURATIONS.md and figures/ into this folder")
+    cp = sub.add_parser("compare", help="every controller, gain regime and observer level on one scenario",
+                        description=(
+        "Run the scenario's 21 variants (dftc and dftc_nocomp in the paper and practical gain regimes, "
+        "pid, computed_torque, smc; each at the observer levels local, torque_sensor, oracle), each with "
+        "its fault-free twin; write DIR/comparison.csv, comparison.json and comparison.png."))
+    cp.add_argument("scenario", help="scenario file (.toml), or the name of a shipped one (" + ", ".join(SHIPPED) + ")")
+    cp.add_argument("--out", default="out/compare", help="output folder (default: out/compare)")
+    cp.add_argument("--threads", type=int, default=None, help="cores (default: all)")
+    ev = sub.add_parser("evaluate", help="compare on the paper's and the library-fault scenarios; EVALUATION.md",
+                        description=(
+        "Run dftc compare on paper_config_a, paper_config_b and the shipped library-fault scenarios; "
+        "write DIR/<scenario>/ and DIR/EVALUATION.md."))
+    ev.add_argument("--out", default="out/evaluation", help="output folder (default: out/evaluation)")
+    ev.add_argument("--docs", default=None, help="also write EVALUATION.md and figures/evaluation/ into this folder")
+    ev.add_argument("--threads", type=int, default=None, help="cores (default: all)")
     v = sub.add_parser("validate", help="check a scenario file and exit", description=(
         "Parse and validate a scenario file; print its name and joint count, or the first problem."))
     v.add_argument("scenario")
@@ -69,18 +88,36 @@ def _run(args) -> int:
     for k, name in enumerate(names):
         if name in names[:k]:
             raise BatchError(f"scenario[{k}].name: {name!r} is used twice; each run needs its own output folder")
-    traces = [simulate(scenarios[0])] if len(scenarios) == 1 else simulate_many(scenarios, args.threads)
+    from .reproduce import fault_free
+    twins = [fault_free(sc) for sc in scenarios if sc.faults and not args.no_detection]
+    runs = scenarios + twins
+    traces = [simulate(runs[0])] if len(runs) == 1 else simulate_many(runs, args.threads)
+    twin_of = dict(zip([sc.name for sc in scenarios if sc.faults and not args.no_detection], traces[len(scenarios):]))
     code = 0
     for sc, tr in zip(scenarios, traces):
-        m = write_run(tr, args.out, figures=not args.no_figures)
+        m = write_run(tr, args.out, figures=not args.no_figures, fault_free=twin_of.get(sc.name), fdi_settings=sc.fdi)
         print(f"{sc.name}: {m['simulated_time']:g} s simulated in {m['wall_time_s']:.2f} s -> "
               f"{Path(args.out) / sc.name}")
         if not tr.completed:
             print(f"dftc: {sc.name}: {tr.message}", file=sys.stderr)
             code = EXIT_DIVERGED
     if len(traces) > 1:
-        print(f"batch of {len(traces)} runs in {sum(t.wall_time_s for t in traces):.2f} s")
+        print(f"batch of {len(traces)} runs ({len(twins)} fault-free twins for detection) in "
+              f"{sum(t.wall_time_s for t in traces):.2f} s")
     return code
+
+
+def _compare(args) -> int:
+    from .compare import compare, diverged, summary
+    sc = _load(args.scenario)
+    rows = compare(sc, args.out, args.threads, log=print)
+    print(summary(rows))
+    print(f"rows: {Path(args.out) / 'comparison.csv'}; figure: {Path(args.out) / 'comparison.png'}")
+    bad = diverged(rows)
+    for controller, regime, observer in bad:
+        print(f"dftc: {sc.name}: {controller} {regime} {observer} diverged (completed = false in comparison.csv)",
+              file=sys.stderr)
+    return EXIT_DIVERGED if bad else 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -99,6 +136,14 @@ def main(argv: list[str] | None = None) -> int:
             rows = run_configurations(args.out, args.docs)
             print(f"report: {Path(args.out) / 'CONFIGURATIONS.md'}")
             return 0 if all(r["metrics"]["completed"] for r in rows) else EXIT_DIVERGED
+        if args.command == "compare":
+            return _compare(args)
+        if args.command == "evaluate":
+            from .compare import diverged
+            from .evaluation import evaluate
+            results = evaluate(args.out, args.docs, args.threads)
+            print(f"report: {Path(args.out) / 'EVALUATION.md'}")
+            return EXIT_DIVERGED if any(diverged(rows) for rows in results.values()) else 0
         if args.command == "reproduce":
             from .reproduce import reproduce
             res = reproduce(args.out, check_step=not args.no_step_check, docs_dir=args.docs)

@@ -13,16 +13,25 @@ import numpy as np
 from numba import njit
 
 from . import layout as L
+from .baselines import pid_step, smc_step
 from .controller import controller_step
 from .local_model import f_nominal
 from .observer import observer_estimate, observer_propagate
 from .rbf import RBFLayout, rbf_eval, rbf_eval_grid2
+from .torque_observer import torque_sensor_estimate
 
 
 @njit(cache=True, inline="always")
-def joint_step(p, x, q, dq, qd, dqd, ddqd, fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis, scratch, Ts):
-    """One sample of joint i: DSMO estimate (Eq 26) -> torque (Eq 48), limited to the module's
-    torque limit -> DSMO and weight updates (the observer sees the torque actually commanded).
+def joint_step(p, x, q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given,
+               fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis, scratch, Ts):
+    """One sample of joint i: fault estimate -> torque, limited to the module's torque limit ->
+    DSMO and weight updates (the observer sees the torque actually commanded).
+
+    The estimate is the DSMO's (Eq 26) at observer level local, the motor-side momentum observer's
+    on the sensed output torque ``tau_s`` at torque_sensor (torque_observer.py), and ``fa_given``
+    at oracle (a centralized observer outside the module). The torque is Eq (48) for DFTC, the
+    module's PID or SMC baseline (baselines.py), or ``u_given`` for centralized computed torque.
+    The DSMO runs at every level, so its states stay comparable.
 
     ``p`` and ``x`` are joint i's parameter and state rows; ``scratch`` is a work row; the
     network arrays are Networks.arrays() (the f network as its two grid axes over q_i, dq_i, and
@@ -43,8 +52,21 @@ def joint_step(p, x, q, dq, qd, dqd, ddqd, fq, fdq, bf, cg, bg, cpo, bpo, cpc, b
         rbf_eval(cg, bg, q, 0.0, sig_g)
     f_nom = f_nominal(p, q, dq)
     fa_hat, v2s, g_hat_o, g_raw_o, e2 = observer_estimate(p, x, q, dq, sig_g, kg, thgo)
-    u = controller_step(p, x, q, dq, qd, dqd, ddqd, fa_hat, f_nom, sig_f, sig_g, cpc, bpc, sig_pc,
-                        kf, kg, kpc, thf, thg, thp, Ts)
+    level = p[L.OBS_LEVEL]
+    if level == L.OBS_TORQUE_SENSOR:
+        fa_hat = torque_sensor_estimate(p, x, q, dq, tau_s, Ts)
+    elif level == L.OBS_ORACLE:
+        fa_hat = fa_given
+    kind = p[L.CTRL_KIND]
+    if kind == L.CTRL_DFTC:
+        u = controller_step(p, x, q, dq, qd, dqd, ddqd, fa_hat, f_nom, sig_f, sig_g, cpc, bpc, sig_pc,
+                            kf, kg, kpc, thf, thg, thp, Ts)
+    elif kind == L.CTRL_PID:
+        u = pid_step(p, x, q, dq, qd, dqd, Ts)
+    elif kind == L.CTRL_SMC:
+        u = smc_step(p, q, dq, qd, dqd, ddqd)
+    else:
+        u = u_given
     u = min(max(u, -p[L.U_MAX]), p[L.U_MAX])   # the module's actuator limit (inf: none)
     observer_propagate(p, x, q, dq, u, v2s, g_hat_o, g_raw_o, e2, f_nom, sig_f, sig_g, cpo, bpo, sig_po,
                        kf, kg, kpo, thfo, thgo, thpo, Ts)
@@ -104,11 +126,14 @@ class JointModule:
         self.state[:] = 0.0
         self.state[L.X1_HAT] = q0
         self.state[L.X2_HAT] = dq0
+        self.state[L.MO_INT] = self.params[L.J_ROT] * dq0
 
-    def step(self, q: float, dq: float, qd: float, dqd: float, ddqd: float) -> float:
-        """Run one sample with this joint's own signals; returns the torque command."""
-        return joint_step(self.params, self.state, q, dq, qd, dqd, ddqd, *self._arrays,
-                          self._scratch, self.Ts)
+    def step(self, q: float, dq: float, qd: float, dqd: float, ddqd: float, tau_s: float = 0.0,
+             fa_given: float = 0.0, u_given: float = 0.0) -> float:
+        """Run one sample with this joint's own signals (``tau_s``: the sensed output torque, for
+        observer level torque_sensor); returns the torque command."""
+        return joint_step(self.params, self.state, q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given,
+                          *self._arrays, self._scratch, self.Ts)
 
     @property
     def fault_estimate(self) -> float:

@@ -46,7 +46,23 @@ USE_NOMINAL = 30  # 1: f-hat = nominal f_i + RBF; 0: RBF alone
 FVC = 31        # Coulomb regularisation velocity v_c (0: sgn)
 G_NOM = 32      # g_i = 1 / M_i, Eq (5), kept so that the step does not divide by M_i again
 U_MAX = 33      # the actuator's torque limit: the module commands at most |u| = U_MAX (inf: none)
-N_PARAMS = 34
+# which observer and which controller the module runs (scenario observer.level, controller.kind)
+OBS_LEVEL = 34  # OBS_LOCAL: the DSMO; OBS_TORQUE_SENSOR: motor-side momentum observer; OBS_ORACLE: given
+OBS_BW = 35     # bandwidth K [1/s] of the torque-sensor and oracle estimates (first-order response to f_ia)
+J_ROT = 36      # the module's rotor inertia reflected to the output, N^2 J_m (motor side of the sensor)
+CTRL_KIND = 37  # CTRL_DFTC, CTRL_PID, CTRL_COMPUTED_TORQUE, CTRL_SMC
+PID_KP = 38     # decentralized PID: u = KP e + KI int e + KD de (triple pole at -bandwidth on M_i)
+PID_KI = 39
+PID_KD = 40
+SMC_LAMBDA = 41  # per-joint SMC: s = de + lambda e
+SMC_K = 42      # switching gain [N m]
+SMC_PHI = 43    # boundary layer of sat(s / phi)
+CT_KP = 44      # computed torque: ddq_d + KD de + KP e (centralized, nominal model)
+CT_KD = 45
+N_PARAMS = 46
+
+OBS_LOCAL, OBS_TORQUE_SENSOR, OBS_ORACLE = 0, 1, 2
+CTRL_DFTC, CTRL_PID, CTRL_COMPUTED_TORQUE, CTRL_SMC = 0, 1, 2, 3
 
 # --- state columns (one row per joint module) -----------------------------------
 X1_HAT = 0      # observer state x-hat_i1
@@ -61,7 +77,9 @@ S_P = 8         # s_ip (diagnostic)
 S_V = 9         # s_iv (diagnostic)
 E2 = 10         # observer velocity error e_i2 (diagnostic)
 UC = 11         # controller torque before fault compensation, u_ic, of the last sample
-WEIGHTS = 12    # first RBF weight; see weight_offsets()
+MO_INT = 12     # torque-sensor observer: integral of (u - F_i - tau_s + r) (torque_observer.py)
+PID_INT = 13    # PID baseline: integral of e_i
+WEIGHTS = 14    # first RBF weight; see weight_offsets()
 
 
 @njit(cache=True, inline="always")

@@ -20,11 +20,26 @@ def json_safe(x):
     return x
 
 
-def write_run(trace: Trace, out_dir: str | Path, figures: bool = True) -> dict:
-    """Write DIR/<scenario>/{metrics.json, trace.npz, *.png}; returns the metrics."""
+def detection(trace: Trace, fault_free: Trace, settings: dict) -> dict:
+    """The ``detection`` entry of metrics.json: fdi.report against the fault-free twin's thresholds,
+    or, when the runs are too short or the twin diverged, why there is none."""
+    from . import fdi
+    try:
+        return {**fdi.report(trace, fault_free, settings), "settings": dict(settings)}
+    except ValueError as exc:
+        return {"skipped": str(exc), "settings": dict(settings)}
+
+
+def write_run(trace: Trace, out_dir: str | Path, figures: bool = True, fault_free: Trace | None = None,
+              fdi_settings: dict | None = None) -> dict:
+    """Write DIR/<scenario>/{metrics.json, trace.npz, *.png}; returns the metrics. With the run's
+    fault-free twin, metrics.json also holds its fault detection (``detection``, fdi.py)."""
     d = Path(out_dir) / trace.scenario
     d.mkdir(parents=True, exist_ok=True)
-    m = json_safe(run_metrics(trace))
+    m = run_metrics(trace)
+    if fault_free is not None:
+        m["detection"] = detection(trace, fault_free, fdi_settings)
+    m = json_safe(m)
     (d / "metrics.json").write_text(json.dumps(m, indent=2) + "\n", encoding="utf-8")
     trace.save(d / "trace.npz")
     if figures:

@@ -90,9 +90,10 @@ def reproduce(out_dir: str | Path, figures: bool = True, check_step: bool = True
         tr = simulate(sc)
         if not tr.completed:
             log(f"{name}: {tr.message}")
-        res.metrics[name] = write_run(tr, out, figures)
         log(f"running {name} without its fault ...")
-        res.fault_free[name] = write_run(simulate(fault_free(sc)), out, figures=False)
+        twin = simulate(fault_free(sc))
+        res.metrics[name] = write_run(tr, out, figures, fault_free=twin, fdi_settings=sc.fdi)
+        res.fault_free[name] = write_run(twin, out, figures=False)
         if check_step:
             log(f"step check for {name} (dt halved) ...")
             res.step[name] = step_check(sc)

@@ -18,6 +18,9 @@ from typing import Any, Callable
 from . import expr
 
 ROBOT_MODELS = {"config_a": 2, "config_a_chain": 2, "config_b": 4}
+OBSERVER_LEVELS = ("local", "torque_sensor", "oracle")
+CONTROLLER_KINDS = ("dftc", "pid", "computed_torque", "smc")
+REGIMES = ("paper", "practical")
 
 
 class ScenarioError(ValueError):
@@ -152,6 +155,10 @@ def _inertia(path, v):
     return _vec3(path, v)
 
 
+def _defaults(spec):
+    return {k: copy.deepcopy(d) for k, (_, d) in spec.items()}
+
+
 FRICTION = {
     "viscous": (_num(0.0), 0.0),
     "coulomb": (_num(0.0), 0.0),
@@ -214,6 +221,8 @@ OBSERVER = {
     "eta_p": (_num(0.0), 0.01),
     "lambda": (_num(0.0), 1.0),
     "theta_p_max": (_num(0.0), 10.0),
+    "level": (_choice(*OBSERVER_LEVELS), "local"),
+    "bandwidth": (_num(0.0, lo_open=True), 300.0),   # 1/s, torque_sensor and oracle estimates
 }
 CONTROLLER = {
     "k1": (_num(0.0), 0.001),
@@ -230,11 +239,30 @@ CONTROLLER = {
     "g_band": (_vector, [0.2, 5.0]),
     "compensate": (_bool, True),
     "nominal_model": (_bool, True),
+    "kind": (_choice(*CONTROLLER_KINDS), "dftc"),
+    "regime": (_choice(*REGIMES), "paper"),
+}
+BASELINE_PID = {"bandwidth": (_num(0.0, lo_open=True), 30.0)}
+BASELINE_CT = {"bandwidth": (_num(0.0, lo_open=True), 30.0)}
+BASELINE_SMC = {"lambda": (_num(0.0, lo_open=True), 20.0),   # 1/s, s = de + lambda e
+                "gain": (_num(0.0), 50.0),                    # rad/s^2: switching torque K = M_i x gain
+                "boundary_layer": (_num(0.0), 0.05)}          # rad/s, of sat(s / phi)
+BASELINES = {
+    "pid": (lambda p, v: _table(p, v, BASELINE_PID), _defaults(BASELINE_PID)),
+    "computed_torque": (lambda p, v: _table(p, v, BASELINE_CT), _defaults(BASELINE_CT)),
+    "smc": (lambda p, v: _table(p, v, BASELINE_SMC), _defaults(BASELINE_SMC)),
+}
+FDI = {
+    "margin": (_num(1.0), 2.0),          # threshold = margin x the fault-free run's peak residual ...
+    "floor": (_num(0.0), 0.1),           # ... and at least this many N m
+    "arm_after": (_num(0.0), 1.0),       # s; alarms before this time are not counted (start transient)
+    "filter": (_num(0.0), 0.005),        # s; time constant of the residual's low-pass filter
 }
 RBF_2D = {"q": (_range3, [-1.5, 1.5, 5]), "dq": (_range3, [-4.0, 4.0, 5]), "width": (_num(0.0, lo_open=True), 1.0)}
 RBF_Q = {"q": (_range3, [-1.5, 1.5, 5]), "width": (_num(0.0, lo_open=True), 1.0)}
 RBF_ABS = {"x": (_range3, [0.0, 0.1, 5]), "width": (_num(0.0, lo_open=True), 1.0)}
-TOP = {"name", "description", "robot", "trajectory", "faults", "simulation", "observer", "controller", "networks"}
+TOP = {"name", "description", "robot", "trajectory", "faults", "simulation", "observer", "controller", "networks",
+       "baselines", "fdi"}
 
 
 @dataclass
@@ -254,6 +282,8 @@ class Scenario:
     source: str = "<dict>"
     programs: list = field(default_factory=list, repr=False)
     robot_spec: dict = field(default_factory=dict)   # the validated [robot] table (without joints)
+    baselines: dict = field(default_factory=lambda: _table("baselines", {}, BASELINES))
+    fdi: dict = field(default_factory=lambda: _table("fdi", {}, FDI))
 
     @property
     def n_joints(self) -> int:
@@ -285,6 +315,7 @@ class Scenario:
             "robot": self._robot_table(),
             "trajectory": self.trajectory, "faults": self.faults, "simulation": sim,
             "observer": self.observer, "controller": self.controller, "networks": self.networks,
+            "baselines": self.baselines, "fdi": self.fdi,
         })
         if not self.description:  # optional; from_dict fills "" but rejects it when given
             del raw["description"]
@@ -339,7 +370,14 @@ def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
         raise ScenarioError("simulation.duration: more than 2e8 steps; raise dt or shorten the run")
 
     observer = _table("observer", raw.get("observer", {}), OBSERVER)
-    controller = _table("controller", raw.get("controller", {}), CONTROLLER)
+    if observer["bandwidth"] * simulation["control_period"] > 1.0:
+        raise ScenarioError(f"observer.bandwidth: must be at most 1 / control_period = "
+                            f"{1.0 / simulation['control_period']:g} 1/s, got {observer['bandwidth']:g}")
+    ct_raw = raw.get("controller", {})
+    if isinstance(ct_raw, dict) and ct_raw.get("regime") == "practical":
+        from .regimes import PRACTICAL       # the preset fills the keys the table does not write
+        ct_raw = {**PRACTICAL, **ct_raw}
+    controller = _table("controller", ct_raw, CONTROLLER)
     band = controller["g_band"]
     if len(band) != 2 or not 0.0 < band[0] <= 1.0 <= band[1]:
         raise ScenarioError(f"controller.g_band: expected [low, high] with 0 < low <= 1 <= high, got {band!r}")
@@ -350,8 +388,10 @@ def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
         "p_controller": (lambda p, v: _table(p, v, {**RBF_ABS, "x": (_range3, [0.0, 1.0, 5])}),
                          {"x": [0.0, 1.0, 5], "width": 1.0}),
     })
+    baselines = _table("baselines", raw.get("baselines", {}), BASELINES)
+    fdi = _table("fdi", raw.get("fdi", {}), FDI)
     return Scenario(name, description, label, joints, trajectory, faults, simulation,
-                    observer, controller, networks, source, programs, robot_spec)
+                    observer, controller, networks, source, programs, robot_spec, baselines, fdi)
 
 
 def _robot(data, source: str) -> tuple[str, dict, list[dict]]:
@@ -430,10 +470,6 @@ def _urdf_path(ref: str, source: str) -> str:
     return str(p)
 
 
-def _defaults(spec):
-    return {k: copy.deepcopy(d) for k, (_, d) in spec.items()}
-
-
 def _raise(msg):
     raise ScenarioError(msg)
 
@@ -462,7 +498,7 @@ def load(path: str | Path) -> Scenario:
 
 PAPER = ("paper_config_a", "paper_config_b")     # the paper's two simulations
 SHIPPED = ("paper_config_a", "paper_config_b", "modular_config_a", "modular_3dof", "modular_5dof", "modular_6dof",
-           "ur5_arm", "panda_arm")
+           "ur5_arm", "panda_arm", "library_incipient_a", "library_intermittent_a", "library_loss_of_effectiveness_a")
 
 
 def shipped(name: str) -> Scenario:

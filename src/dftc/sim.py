@@ -45,13 +45,18 @@ def networks_of(sc: Scenario) -> Networks:
     )
 
 
+OBS_LEVELS = {"local": L.OBS_LOCAL, "torque_sensor": L.OBS_TORQUE_SENSOR, "oracle": L.OBS_ORACLE}
+CTRL_KINDS = {"dftc": L.CTRL_DFTC, "pid": L.CTRL_PID, "computed_torque": L.CTRL_COMPUTED_TORQUE, "smc": L.CTRL_SMC}
+
+
 def joint_params(sc: Scenario, plant: Plant, split: list[dict]) -> np.ndarray:
     """One parameter row per joint: the scenario's (shared) gains + the module's nominal local model.
 
     The nominal model is the plant's own local split (``split``) and friction: the modules know
     their assembled arm exactly, so every estimate error is coupling, not model mismatch.
     """
-    ob, ct = sc.observer, sc.controller
+    ob, ct, bl = sc.observer, sc.controller, sc.baselines
+    armature = plant.chain.arrays().armature
     rows = np.zeros((plant.n, L.N_PARAMS))
     for i, local in enumerate(split):
         p = rows[i]
@@ -69,6 +74,16 @@ def joint_params(sc: Scenario, plant: Plant, split: list[dict]) -> np.ndarray:
         p[L.GRAV_SIN], p[L.GRAV_COS], p[L.GRAV_CONST] = local["grav_sin"], local["grav_cos"], local["grav_const"]
         p[L.FV], p[L.FC], p[L.FP_AMP], p[L.FP_FREQ], p[L.FVC] = plant.friction[i]
         p[L.U_MAX] = sc.joints[i]["torque_limit"]
+        p[L.OBS_LEVEL] = OBS_LEVELS[ob["level"]]
+        p[L.OBS_BW] = ob["bandwidth"]
+        p[L.J_ROT] = armature[i]
+        p[L.CTRL_KIND] = CTRL_KINDS[ct["kind"]]
+        m, w = local["M"], bl["pid"]["bandwidth"]
+        p[L.PID_KP], p[L.PID_KI], p[L.PID_KD] = 3.0 * m * w * w, m * w ** 3, 3.0 * m * w
+        p[L.SMC_LAMBDA], p[L.SMC_K], p[L.SMC_PHI] = (bl["smc"]["lambda"], m * bl["smc"]["gain"],
+                                                     bl["smc"]["boundary_layer"])
+        w = bl["computed_torque"]["bandwidth"]
+        p[L.CT_KP], p[L.CT_KD] = w * w, 2.0 * w
     return rows
 
 
@@ -92,6 +107,7 @@ def initial_states(b: Built) -> np.ndarray:
     js = np.zeros((b.plant.n, b.networks.state_width))
     js[:, L.X1_HAT] = b.q0
     js[:, L.X2_HAT] = b.dq0
+    js[:, L.MO_INT] = b.params[:, L.J_ROT] * b.dq0
     return js
 
 

@@ -5,6 +5,11 @@ One function runs the whole time loop in numba. Each controller sample calls
 state row; the plant is integrated between samples with the torque held
 (zero-order hold), the actuator faults evaluated at every RK4 stage of the steps
 from their onset step on (faults.onset_step).
+
+Beyond each joint's own signals the loop supplies only what the scenario's observer level and
+controller ask for: the sensed output torque of each module (observer level torque_sensor:
+tau_s = u + f_a - F - J ddq at the end of the last step), and the centralized oracle estimate or
+computed torque (engine/central.py), which need the whole arm's state and model.
 """
 from __future__ import annotations
 
@@ -16,6 +21,7 @@ from ..faults import add_fault_torques
 from ..joint import joint_step
 from ..robot.plant import accelerations
 from ..trajectory import reference
+from .central import accel_with, computed_torque, free_motion, oracle_update
 
 # row of each recorded signal in the record array (same order as trace.SIGNALS)
 R_Q, R_QD, R_DQ, R_U, R_FA, R_FAHAT, R_Z, R_X1, R_X2, R_DELTA, R_GHAT, R_E2, R_SP, R_SV = range(14)
@@ -57,17 +63,62 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
     dqs = np.zeros(n)
     k1v = np.zeros(n); k2q = np.zeros(n); k2v = np.zeros(n)
     k3q = np.zeros(n); k3v = np.zeros(n); k4q = np.zeros(n); k4v = np.zeros(n)
+    # what the observer levels and controllers need beyond each joint's own signals
+    sense = False      # some module reads its output torque sensor
+    oracle = False     # the centralized observer runs
+    central_ctrl = False  # centralized computed torque
+    for i in range(n):
+        sense = sense or jp[i, L.OBS_LEVEL] == L.OBS_TORQUE_SENSOR
+        oracle = oracle or jp[i, L.OBS_LEVEL] == L.OBS_ORACLE
+        central_ctrl = central_ctrl or jp[i, L.CTRL_KIND] == L.CTRL_COMPUTED_TORQUE
+    armature = np.zeros(n)   # the plant's rotor inertias, on the motor side of each sensor
+    if plant_chain is not None:
+        for i in range(n):
+            armature[i] = plant_chain[7][i]
+    tau_s = np.zeros(n)
+    ddq_s = np.zeros(n)
+    f_oracle = np.zeros(n)
+    u_ct = np.zeros(n)
+    dqd_now = np.zeros(n)
+    ddqd_now = np.zeros(n)
+    e_now = np.zeros(n)
+    de_now = np.zeros(n)
+    a0 = np.zeros(n)
+    col = np.zeros(n)
+    a_prev = np.zeros(n)
+    dq_prev = np.zeros(n)
+    Minv = np.zeros((n, n))
+    M = np.zeros((n, n))
     n_rec = 0
     sample = 0
     for k in range(n_steps):
         t = k * dt
         record = False
         if k % ctrl_every == 0:
+            for i in range(n):
+                qd_now[i], dqd_now[i], ddqd_now[i] = reference(terms, counts, offsets, i, t)
+            if sense:    # link-side torque at the end of the last step: tau_s = u + f_a - F - J ddq
+                _derivative(plant_cf, plant_chain, work, friction, faults, k - 1, t, q, dq, u, tau, ddq_s)
+                for i in range(n):
+                    tau_s[i] = work[work.shape[0] - n + i] - armature[i] * ddq_s[i]
+            if oracle or central_ctrl:
+                free_motion(plant_cf, plant_chain, work, friction, q, dq, tau, col, a0, Minv)
+                M[:, :] = np.linalg.inv(Minv)
+                if oracle and sample > 0:
+                    oracle_update(jp, M, Minv, a0, a_prev, dq, dq_prev, u, Ts, f_oracle)
+                if central_ctrl:
+                    for i in range(n):
+                        e_now[i] = qd_now[i] - q[i]
+                        de_now[i] = dqd_now[i] - dq[i]
+                    computed_torque(jp, M, a0, e_now, de_now, ddqd_now, u_ct)
             for i in range(n):                     # each joint module, on its own signals
-                qd, dqd, ddqd = reference(terms, counts, offsets, i, t)
-                qd_now[i] = qd
-                u[i] = joint_step(jp[i], js[i], q[i], dq[i], qd, dqd, ddqd,
+                u[i] = joint_step(jp[i], js[i], q[i], dq[i], qd_now[i], dqd_now[i], ddqd_now[i],
+                                  tau_s[i], f_oracle[i], u_ct[i],
                                   fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis, scratch, Ts)
+            if oracle:
+                accel_with(Minv, a0, u, a_prev)
+                for i in range(n):
+                    dq_prev[i] = dq[i]
             record = sample % rec_every == 0 and n_rec < rec_t.shape[0]
             sample += 1
         # RK4 with the torque held over the step; stage 1 is also what a recorded sample needs

@@ -1,0 +1,293 @@
+"""``dftc compare``: every controller, DFTC gain regime and observer level on one scenario's faults.
+
+The variants (regimes.variant): dftc and dftc_nocomp in both gain regimes (paper, practical),
+pid, computed_torque and smc (no regime, ``-``), each at the three observer levels (local,
+torque_sensor, oracle): 21 runs. Each variant also runs its fault-free twin, which sets its
+detection thresholds (fdi.report) and gives the fault-free post/pre tracking ratio.
+
+The runs go through ``batch.simulate_many`` a few at a time (memory stays bounded: a paper
+file records every sample); of each trace only the rows and the figure's window are kept.
+Output: DIR/comparison.csv (one row per variant x joint), DIR/comparison.json (the same rows
+and the scenario name), DIR/comparison.png (comparison_plot.py).
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from .batch import BatchError, simulate_many
+from .metrics import SETTLE_FROM, joint_metrics
+from .regimes import CONTROLLERS, variant
+from .scenario import OBSERVER_LEVELS, REGIMES, Scenario, ScenarioError
+from .trace import Trace
+
+NO_REGIME = "-"                 # the regime column of the baselines (the regime is DFTC's)
+CENTRALIZED_CONTROLLERS = ("computed_torque",)
+CENTRALIZED_OBSERVERS = ("oracle",)
+TRANSIENT_WINDOW = 1.0          # s after the first onset: tracking_max_transient
+FIGURE_OBSERVER = "torque_sensor"
+FIGURE_VARIANTS = (("dftc", "practical"), ("dftc_nocomp", "practical"), ("pid", NO_REGIME),
+                   ("computed_torque", NO_REGIME), ("smc", NO_REGIME))
+FIGURE_WINDOW = (-0.5, 2.0)     # s around the first onset
+RUNS_PER_CALL = 8               # runs per simulate_many call (at least; more with more cores) ...
+BYTES_PER_CALL = 1 << 30        # ... as long as their recordings stay within this many bytes
+HEAD = ("controller", "regime", "observer", "decentralized", "joint", "faulty")
+TAIL = ("tracking_max_transient", "detection_delay", "isolated_joint", "false_alarms", "post_pre_ratio",
+        "post_pre_ratio_fault_free", "coupling_explained", "false_estimate_ratio", "completed")
+
+
+def variants() -> list[tuple[str, str, str]]:
+    """(controller, regime, observer) of every variant, in the order of the rows."""
+    out = []
+    for controller in CONTROLLERS:
+        regimes = REGIMES if controller.startswith("dftc") else (NO_REGIME,)
+        for regime in regimes:
+            for observer in OBSERVER_LEVELS:
+                out.append((controller, regime, observer))
+    return out
+
+
+def decentralized(controller: str, observer: str) -> bool:
+    """False where a centralized unit takes part (the oracle observer, computed torque)."""
+    return controller not in CENTRALIZED_CONTROLLERS and observer not in CENTRALIZED_OBSERVERS
+
+
+def columns(metric_keys) -> list[str]:
+    """The CSV columns, given the keys of one metrics.joint_metrics dict."""
+    return [*HEAD, *(k for k in metric_keys if k not in ("joint", "faulty")), *TAIL]
+
+
+def variant_of(sc: Scenario, controller: str, regime: str, observer: str, faults: bool = True) -> Scenario:
+    """regimes.variant with this module's regime column (``-`` for the baselines)."""
+    return variant(sc, controller, "paper" if regime == NO_REGIME else regime, observer, faults)
+
+
+# ----------------------------------------------------------------------------- per-run quantities
+
+def _finite(x):
+    if x is None:
+        return None
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def explained_share(err: np.ndarray, z: np.ndarray) -> float | None:
+    """Share of ``err`` explained by ``z`` in least squares: 1 - sum((err - beta z)^2) / sum(err^2),
+    beta = sum(err z) / sum(z^2) (0 if z is zero); None if err is zero. In [0, 1]."""
+    err = np.asarray(err, dtype=float)
+    z = np.asarray(z, dtype=float)
+    ee = float(np.dot(err, err))
+    if not ee > 0.0 or not math.isfinite(ee):
+        return None
+    zz = float(np.dot(z, z))
+    beta = float(np.dot(err, z)) / zz if zz > 0.0 else 0.0
+    res = err - beta * z
+    share = 1.0 - float(np.dot(res, res)) / ee
+    return min(1.0, max(0.0, share)) if math.isfinite(share) else None
+
+
+def transient(trace: Trace, onset: float, window: float = TRANSIENT_WINDOW) -> list[float | None]:
+    """Per joint, max |q_d - q| over [onset, onset + window] (None without samples there)."""
+    m = (trace.t >= onset) & (trace.t <= onset + window)
+    if not m.any():
+        return [None] * trace.n_joints
+    e = np.abs(trace.q_d[m] - trace.q[m])
+    return [_finite(np.max(e[:, i])) for i in range(trace.n_joints)]
+
+
+def post_pre_ratios(trace: Trace, onset: float) -> list[float | None]:
+    """Per joint, RMS(q_d - q) over [onset + 1 s, end] / RMS over [1 s, onset): the windows of
+    metrics.windows for a run whose first fault acts at ``onset``, applied to any run (the
+    fault-free twin's ratio uses the faulty run's windows)."""
+    t = trace.t
+    pre = (t >= SETTLE_FROM) & (t < onset)
+    post = t >= onset + 1.0
+    e = trace.q_d - trace.q
+    out = []
+    for i in range(trace.n_joints):
+        a = float(np.sqrt(np.mean(np.square(e[post, i])))) if post.any() else None
+        b = float(np.sqrt(np.mean(np.square(e[pre, i])))) if pre.any() else None
+        out.append(_ratio(a, b))
+    return out
+
+
+def _ratio(a, b):
+    a, b = _finite(a), _finite(b)
+    return a / b if a is not None and b is not None and b > 0.0 else None
+
+
+def _run_fdi(trace: Trace, twin: Trace, settings: dict) -> dict:
+    from . import fdi
+    try:
+        rep = fdi.report(trace, twin, settings)
+    except ValueError:          # a fault-free twin that diverged calibrates no threshold
+        return {"detection_delay": None, "isolated_joint": None, "false_alarms": None}
+    delays = [j["detection_delay"] for j in rep["joints"]
+              if j["joint"] in trace.fault_joints and j.get("detection_delay") is not None]
+    return {"detection_delay": _finite(min(delays)) if delays else None,
+            "isolated_joint": rep.get("isolated_joint"), "false_alarms": rep.get("false_alarms")}
+
+
+def rows_of_run(controller: str, regime: str, observer: str, trace: Trace, twin: Trace,
+                fdi_settings: dict) -> list[dict]:
+    """The rows of one variant (one per joint) from its trace and its fault-free twin's."""
+    jm = joint_metrics(trace)
+    free_ratio = post_pre_ratios(twin, min(trace.fault_onsets))
+    onset = min(trace.fault_onsets)
+    trans = transient(trace, onset)
+    fdi = _run_fdi(trace, twin, fdi_settings)
+    settled = trace.t >= SETTLE_FROM
+    after = trace.t >= onset
+    peak = float(np.max(np.abs(trace.f_a[after]))) if after.any() else 0.0
+    rows = []
+    for i, m in enumerate(jm):
+        j = m["joint"]
+        err = trace.f_a_hat[settled, i] - trace.f_a[settled, i]
+        false_est = None
+        if not m["faulty"] and after.any() and peak > 0.0:
+            false_est = float(np.max(np.abs(trace.f_a_hat[after, i]))) / peak
+        row = {"controller": controller, "regime": regime, "observer": observer,
+               "decentralized": decentralized(controller, observer), "joint": j, "faulty": m["faulty"]}
+        row.update({k: v for k, v in m.items() if k not in ("joint", "faulty")})
+        row.update({
+            "tracking_max_transient": trans[i],
+            **fdi,
+            "post_pre_ratio": _ratio(m["tracking_rmse_post"], m["tracking_rmse_pre"]),
+            "post_pre_ratio_fault_free": free_ratio[i],
+            "coupling_explained": explained_share(err, trace.coupling[settled, i]),
+            "false_estimate_ratio": _finite(false_est),
+            "completed": bool(trace.completed),
+        })
+        rows.append({k: _finite(v) if not isinstance(v, str) else v for k, v in row.items()})
+    return rows
+
+
+def figure_window(trace: Trace, joint: int, onset: float) -> dict:
+    """The figure's share of one trace: t, q_d - q and u of ``joint`` around the onset (copies)."""
+    m = (trace.t >= onset + FIGURE_WINDOW[0]) & (trace.t <= onset + FIGURE_WINDOW[1])
+    i = joint - 1
+    return {"t": trace.t[m].copy(), "e": (trace.q_d[m, i] - trace.q[m, i]).copy(), "u": trace.u[m, i].copy(),
+            "completed": bool(trace.completed)}
+
+
+# ----------------------------------------------------------------------------- the comparison
+
+def faulty_joint(sc: Scenario) -> int:
+    """The joint of the first fault to act (the first listed among equal onsets)."""
+    return min(sc.faults, key=lambda f: f["onset"])["joint"]
+
+
+def _runs_per_call(sc: Scenario, threads: int | None) -> int:
+    from .sim import build, record_every
+    b = build(sc)
+    every = record_every(sc, b.n_steps, b.ctrl_every)
+    samples = -(-((b.n_steps + b.ctrl_every - 1) // b.ctrl_every) // every)
+    per_run = 8 * (14 * sc.n_joints + 1) * samples
+    cores = threads or numba.get_num_threads()
+    want = max(RUNS_PER_CALL, cores)
+    fit = max(2, BYTES_PER_CALL // max(per_run, 1))
+    return max(2, 2 * (min(want, fit) // 2))      # whole (variant, twin) pairs
+
+
+def _run_chunk(chunk, threads, joint, onset, curves, log) -> list[dict]:
+    """One simulate_many call over (variant, twin) pairs; keeps the rows and the figure's windows
+    (the traces, views of one recording buffer, go when this returns)."""
+    traces = simulate_many([s for _, v, t in chunk for s in (v, t)], threads)
+    rows = []
+    for k, ((controller, regime, observer), v_sc, _) in enumerate(chunk):
+        tr, tw = traces[2 * k], traces[2 * k + 1]
+        rows += rows_of_run(controller, regime, observer, tr, tw, v_sc.fdi)
+        if not tr.completed and log:
+            log(f"{v_sc.name}: {tr.message}")
+        if observer == FIGURE_OBSERVER and (controller, regime) in FIGURE_VARIANTS:
+            curves[(controller, regime)] = figure_window(tr, joint, onset)
+    return rows
+
+
+def compare(sc: Scenario, out_dir: str | Path, threads: int | None = None, log=None) -> list[dict]:
+    """Run every variant of ``sc`` and its fault-free twin; write comparison.csv, .json and .png
+    into ``out_dir``; return the rows (one per variant x joint)."""
+    if not sc.faults:
+        raise ScenarioError("faults: compare needs at least one fault")
+    limit = numba.config.NUMBA_NUM_THREADS
+    if threads is not None and not 1 <= threads <= limit:
+        raise BatchError(f"threads: must be a whole number in [1, {limit}] (the cores numba may use), got {threads}")
+    out = Path(out_dir)
+    plan = variants()
+    pairs = [(v, variant_of(sc, *v), variant_of(sc, *v, faults=False)) for v in plan]
+    per_call = _runs_per_call(sc, threads)
+    joint = faulty_joint(sc)
+    onset = min(f["onset"] for f in sc.faults)
+    rows: list[dict] = []
+    curves: dict[tuple, dict] = {}
+    for start in range(0, len(pairs), per_call // 2):
+        chunk = pairs[start:start + per_call // 2]
+        if log:
+            log(f"{sc.name}: variants {start + 1}-{start + len(chunk)} of {len(pairs)} ...")
+        rows += _run_chunk(chunk, threads, joint, onset, curves, log)
+    out.mkdir(parents=True, exist_ok=True)
+    write_rows(rows, out / "comparison.csv")
+    (out / "comparison.json").write_text(json.dumps({"scenario": sc.name, "rows": rows}, indent=2) + "\n",
+                                         encoding="utf-8")
+    from .comparison_plot import plot_comparison
+    plot_comparison([(_label(c, r), curves[(c, r)]) for c, r in FIGURE_VARIANTS if (c, r) in curves],
+                    sc.name, joint, onset, FIGURE_OBSERVER, out / "comparison.png")
+    return rows
+
+
+def _label(controller: str, regime: str) -> str:
+    return controller if regime == NO_REGIME else f"{controller} ({regime})"
+
+
+def _cell(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def write_rows(rows: list[dict], path: str | Path) -> None:
+    """The rows as CSV, every float at full precision, None as an empty cell."""
+    cols = list(rows[0])
+    with open(path, "w", encoding="utf-8", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for r in rows:
+            w.writerow([_cell(r[c]) for c in cols])
+
+
+def diverged(rows: list[dict]) -> list[tuple[str, str, str]]:
+    """(controller, regime, observer) of the variants whose run did not complete."""
+    seen = []
+    for r in rows:
+        key = (r["controller"], r["regime"], r["observer"])
+        if not r["completed"] and key not in seen:
+            seen.append(key)
+    return seen
+
+
+def _g(x, spec=".3g") -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def summary(rows: list[dict]) -> str:
+    """A short text table of the faulty joints' rows."""
+    head = ("controller", "regime", "observer", "joint", "max transient [rad]", "torque TV [N m/s]",
+            "detection delay [s]")
+    body = [(r["controller"], r["regime"], r["observer"], str(r["joint"]), _g(r["tracking_max_transient"]),
+             _g(r["torque_tv"]), _g(r["detection_delay"])) for r in rows if r["faulty"]]
+    widths = [max(len(x) for x in col) for col in zip(head, *body)]
+    fmt = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
+    return "\n".join([fmt(head), fmt(["-" * w for w in widths]), *map(fmt, body)])

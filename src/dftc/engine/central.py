@@ -1,0 +1,75 @@
+"""What only a centralized unit can compute: it sees every joint's state and knows the whole model.
+
+Two users, both labelled as not decentralized wherever they are reported:
+
+* observer level ``oracle``: an upper bound for any fault observer. Over one sample period the
+  plant with the nominal model predicts dq(t_k) from dq(t_{k-1}) by the trapezoidal rule on the
+  fault-free accelerations; the misprediction, times M(q), is the fault torque, low-passed with
+  the bandwidth K of the torque-sensor level (docs/derivation.md, D17).
+* controller ``computed_torque`` with the nominal model: u = M(q) (ddq_d + KD de + KP e) + C dq + G + F.
+
+Both use the fault-free accelerations a(q, dq, tau) = a0 + M^-1 tau of Eq (1), which the plant
+gives column by column (it is linear in tau).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .. import layout as L
+from ..robot.plant import accelerations
+
+
+@njit(cache=True)
+def free_motion(plant_cf, plant_chain, work, friction, q, dq, tau, col, a0, Minv):
+    """a0 = ddq at zero torque (friction, Coriolis and gravity only) and the columns of M(q)^-1."""
+    n = q.shape[0]
+    for i in range(n):
+        tau[i] = 0.0
+    accelerations(plant_cf, plant_chain, work, friction, q, dq, tau, a0)
+    for j in range(n):
+        tau[j] = 1.0
+        accelerations(plant_cf, plant_chain, work, friction, q, dq, tau, col)
+        tau[j] = 0.0
+        for i in range(n):
+            Minv[i, j] = col[i] - a0[i]
+
+
+@njit(cache=True)
+def oracle_update(jp, M, Minv, a0, a_prev, dq, dq_prev, u, Ts, f_hat):
+    """One sample of the centralized fault observer; ``a_prev`` is the fault-free acceleration of
+    the last sample with the torque then issued, ``u`` the torque held since."""
+    n = dq.shape[0]
+    res = np.empty(n)
+    for i in range(n):
+        a_now = a0[i]
+        for j in range(n):
+            a_now += Minv[i, j] * u[j]
+        res[i] = (dq[i] - dq_prev[i]) / Ts - 0.5 * (a_prev[i] + a_now)
+    for i in range(n):
+        raw = 0.0
+        for j in range(n):
+            raw += M[i, j] * res[j]
+        f_hat[i] += jp[i, L.OBS_BW] * Ts * (raw - f_hat[i])
+
+
+@njit(cache=True)
+def computed_torque(jp, M, a0, e, de, ddqd, u_ct):
+    """u = M(q) (v - a0), v_i = ddq_id + KD_i de_i + KP_i e_i: the nominal model cancels C dq + G + F."""
+    n = e.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += M[i, j] * (ddqd[j] + jp[j, L.CT_KD] * de[j] + jp[j, L.CT_KP] * e[j] - a0[j])
+        u_ct[i] = acc
+
+
+@njit(cache=True)
+def accel_with(Minv, a0, u, out):
+    """a0 + M^-1 u."""
+    n = a0.shape[0]
+    for i in range(n):
+        acc = a0[i]
+        for j in range(n):
+            acc += Minv[i, j] * u[j]
+        out[i] = acc

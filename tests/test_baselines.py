@@ -1,0 +1,117 @@
+"""Baseline controllers: decentralized PID, per-joint SMC, centralized computed torque; and the
+centralized model terms (M^-1 by columns of the plant's forward dynamics)."""
+import numpy as np
+import pytest
+
+from dftc import layout as L
+from dftc.engine.central import free_motion
+from dftc.joint import JointModule
+from dftc.regimes import PRACTICAL, variant
+from dftc.robot.chain import gravity_vector, mass_matrix, workspace_size
+from dftc.robot.friction import friction_eq63
+from dftc.scenario import from_dict, shipped
+from dftc.sim import build, simulate
+
+
+def _short(name, controller, duration, q0_offset=None, faults=False):
+    raw = variant(shipped(name), controller, "paper", "local", faults=faults).to_dict()
+    raw["simulation"]["duration"] = duration
+    if q0_offset is not None:
+        sc = from_dict(raw)
+        b = build(sc)
+        raw["simulation"]["q0"] = list(b.q0 + np.array(q0_offset))
+        raw["simulation"]["dq0"] = list(b.dq0)
+    return from_dict(raw)
+
+
+def test_pid_gains_place_three_poles_at_minus_the_bandwidth():
+    sc = _short("paper_config_a", "pid", 1.0)
+    b = build(sc)
+    w = sc.baselines["pid"]["bandwidth"]
+    for p in b.params:
+        M = p[L.M_NOM]
+        # M s^3 + KD s^2 + KP s + KI = M (s + w)^3
+        assert np.allclose(np.roots([M, p[L.PID_KD], p[L.PID_KP], p[L.PID_KI]]), -w, atol=1e-3 * w)
+
+
+def test_pid_module_step_is_the_pid_law_on_its_own_signals():
+    sc = _short("paper_config_a", "pid", 1.0)
+    b = build(sc)
+    p = b.params[0]
+    jm = JointModule(p, b.networks, Ts=1e-4)
+    jm.reset(0.0, 0.0)
+    e1, de1 = 0.01, -0.2
+    u1 = jm.step(0.0, 0.0, e1, de1, 0.0)
+    assert u1 == pytest.approx(p[L.PID_KP] * e1 + p[L.PID_KD] * de1, rel=1e-12)
+    u2 = jm.step(0.0, 0.0, e1, de1, 0.0)                      # the integral now holds Ts e1
+    assert u2 - u1 == pytest.approx(p[L.PID_KI] * 1e-4 * e1, rel=1e-9)
+
+
+def test_computed_torque_gives_the_critically_damped_error_of_the_nominal_model():
+    """Exact model, no fault: e'' + 2 w e' + w^2 e = 0, so e(t) = e0 (1 + w t) exp(-w t) with
+    de(0) = 0, up to the zero-order hold of the torque (w Ts = 0.003)."""
+    e0 = np.array([0.02, -0.01])
+    sc = _short("paper_config_a", "computed_torque", 0.5, q0_offset=-e0)
+    w = sc.baselines["computed_torque"]["bandwidth"]
+    tr = simulate(sc)
+    e = tr.q_d - tr.q
+    analytic = e0[None, :] * ((1.0 + w * tr.t) * np.exp(-w * tr.t))[:, None]
+    assert np.max(np.abs(e - analytic)) <= 0.01 * np.max(np.abs(e0))
+    assert np.max(np.abs(e[tr.t > 0.4])) < 0.01 * np.max(np.abs(e0))
+
+
+def test_smc_keeps_each_joint_inside_its_boundary_layer():
+    """Per-joint SMC: after reaching, |s_i| <= phi, hence |e_i| <= phi / lambda."""
+    sc = _short("paper_config_b", "smc", 3.0)
+    tr = simulate(sc)
+    lam, phi = sc.baselines["smc"]["lambda"], sc.baselines["smc"]["boundary_layer"]
+    e = tr.q_d - tr.q
+    dqd = np.gradient(tr.q_d, tr.t, axis=0)
+    s = (dqd - tr.dq) + lam * e
+    late = tr.t >= 1.0
+    assert np.max(np.abs(s[late])) <= phi * 1.05
+    assert np.max(np.abs(e[late])) <= phi / lam
+
+
+def test_free_motion_columns_invert_the_mass_matrix_and_give_the_free_acceleration():
+    """The centralized terms against CRBA (mass_matrix) and the gravity vector, configuration B."""
+    b = build(shipped("paper_config_b"))
+    cf, chain = b.plant.compiled()
+    a = b.plant.chain.arrays()
+    n = b.plant.n
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = rng.uniform(-1.0, 1.0, n)
+        dq = np.zeros(n)
+        a0, col, Minv, tau = np.zeros(n), np.zeros(n), np.zeros((n, n)), np.zeros(n)
+        free_motion(cf, chain, b.plant.workspace(), b.plant.friction, q, dq, tau, col, a0, Minv)
+        M = np.zeros((n, n))
+        G = np.zeros(n)
+        work = np.zeros(workspace_size(n))
+        mass_matrix(a.R0, a.p0, a.axis, a.mass, a.com, a.inertia, a.armature, q, M, work)
+        gravity_vector(a.R0, a.p0, a.axis, a.mass, a.com, a.inertia, a.gravity, q, G, work)
+        F = np.array([friction_eq63(*b.plant.friction[i, [0, 1, 2, 3, 4]], q[i], 0.0) for i in range(n)])
+        assert np.allclose(Minv @ M, np.eye(n), atol=1e-10)
+        assert np.allclose(M @ a0, -(G + F), atol=1e-9 * max(1.0, np.max(np.abs(G))))
+
+
+def test_practical_preset_fills_only_what_the_table_does_not_write():
+    raw = shipped("paper_config_a").to_dict()
+    raw["controller"] = {"regime": "practical", "rho2": 7.0}
+    ct = from_dict(raw).controller
+    assert ct["rho2"] == 7.0
+    for k, v in PRACTICAL.items():
+        if k != "rho2":
+            assert ct[k] == v
+    v = variant(shipped("paper_config_a"), "dftc_nocomp", "practical", "oracle")
+    assert v.controller["compensate"] is False and v.observer["level"] == "oracle"
+    assert all(v.controller[k] == x for k, x in PRACTICAL.items())
+    assert from_dict(v.to_dict()).controller == v.controller      # round trip
+
+
+def test_bad_controller_kind_is_a_one_line_error():
+    raw = shipped("paper_config_a").to_dict()
+    raw["controller"]["kind"] = "lqr"
+    from dftc.scenario import ScenarioError
+    with pytest.raises(ScenarioError, match=r"controller.kind: must be one of"):
+        from_dict(raw)

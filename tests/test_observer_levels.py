@@ -1,0 +1,139 @@
+"""Observer information levels: local (the DSMO), torque_sensor (motor-side momentum observer on
+the module's own output torque) and oracle (centralized, full model)."""
+import numpy as np
+import pytest
+
+from dftc import layout as L
+from dftc.faults import onset_step
+from dftc.metrics import joint_metrics
+from dftc.regimes import variant
+from dftc.scenario import ScenarioError, from_dict, shipped
+from dftc.sim import build, simulate
+
+
+def _scenario(name, level, duration=None, controller="dftc", fault=None, regime="paper", **observer):
+    sc = variant(shipped(name), controller, regime, level)
+    raw = sc.to_dict()
+    raw["observer"].update(observer)
+    if duration is not None:
+        raw["simulation"]["duration"] = duration
+    if fault is not None:
+        raw["faults"] = [fault]
+    return from_dict(raw)
+
+
+def test_torque_sensor_estimate_is_the_exact_first_order_lag_of_a_bias():
+    """J_i = 0 (configuration A): r_k = r_{k-1} + K Ts (f - r_{k-1}); the sensor reads the torque of
+    the step that ends at the sample, so the estimate starts one sample after the onset step."""
+    F, onset = 8.0, 1.5
+    sc = _scenario("paper_config_a", "torque_sensor", duration=1.8,
+                   fault={"joint": 1, "onset": onset, "kind": "bias", "value": F})
+    tr = simulate(sc)
+    K, Ts = sc.observer["bandwidth"], sc.simulation["control_period"]
+    k0 = onset_step(onset, sc.simulation["dt"])
+    k = np.arange(tr.t.size)
+    m = k - k0                       # samples since the onset step; the first estimate is at m = 1
+    expected = np.where(m >= 1, F * (1.0 - (1.0 - K * Ts) ** np.maximum(m, 0)), 0.0)
+    assert np.max(np.abs(tr.f_a_hat[:, 0] - expected)) <= 1e-9 * F
+    assert np.max(np.abs(tr.f_a_hat[:, 1])) <= 1e-9 * F      # the coupled joint sees no fault
+
+
+@pytest.mark.parametrize("name, duration, regime", [("paper_config_a", 8.0, "paper"),
+                                                    ("paper_config_a", 8.0, "practical"),
+                                                    ("paper_config_b", 7.0, "practical")])
+def test_torque_sensor_meets_the_estimate_goals_on_the_paper_configurations(name, duration, regime):
+    tr = simulate(_scenario(name, "torque_sensor", duration=duration, regime=regime))
+    m = joint_metrics(tr)
+    onset = tr.fault_onsets[0]
+    after = tr.t >= onset
+    peak = np.max(np.abs(tr.f_a[after, 0]))
+    assert m[0]["faulty"] and m[0]["fault_estimate_nrmse"] <= 0.05
+    assert m[0]["fault_settling_time"] is not None and m[0]["fault_settling_time"] <= 0.2
+    for j in m[1:]:
+        assert np.max(np.abs(tr.f_a_hat[after, j["joint"] - 1])) < 0.05 * peak
+
+
+def test_torque_sensor_under_hard_switching_on_configuration_b():
+    """B's fault 10 sin(2 q1) dq1 chatters with dq1 at the sample rate under the printed hard
+    switching, faster than the estimate's bandwidth: the estimate misses that part only."""
+    tr = simulate(_scenario("paper_config_b", "torque_sensor", duration=7.0))
+    m = joint_metrics(tr)[0]
+    assert 0.02 < m["fault_estimate_nrmse"] <= 0.1
+    after = tr.t >= tr.fault_onsets[0]
+    ripple = np.abs(np.diff(tr.f_a[after, 0]))           # sample-to-sample change of the fault itself
+    assert np.mean(ripple) > 0.02 * np.sqrt(np.mean(tr.f_a[after, 0] ** 2))
+
+
+def test_torque_sensor_counts_the_rotor_inertia_before_the_sensor():
+    """modular_3dof: armature N^2 J_m of 0.025 to 0.072 kg m^2 on the motor side of every sensor. The estimate
+    stays exact only if the sensed torque excludes the rotor's inertia torque and the observer
+    counts J_i dq_i in its momentum."""
+    sc = _scenario("modular_3dof", "torque_sensor", duration=6.0, regime="practical")
+    b = build(sc)
+    assert np.all(b.params[:, L.J_ROT] >= 0.025)
+    tr = simulate(sc)
+    m = joint_metrics(tr)
+    after = tr.t >= tr.fault_onsets[0]
+    assert m[1]["faulty"] and m[1]["fault_estimate_nrmse"] <= 0.05
+    peak = np.max(np.abs(tr.f_a[after, 1]))
+    for i in (0, 2):
+        assert np.max(np.abs(tr.f_a_hat[after, i])) < 0.02 * peak
+
+
+def test_local_estimate_carries_the_coupling():
+    """Same run at the local level: the healthy joint's estimate is mostly its coupling torque."""
+    tr = simulate(_scenario("paper_config_a", "local", duration=8.0))
+    m = joint_metrics(tr)
+    assert m[0]["fault_estimate_nrmse"] > 0.3
+    after = tr.t >= tr.fault_onsets[0]
+    assert np.max(np.abs(tr.f_a_hat[after, 1])) > 0.05 * np.max(np.abs(tr.f_a[after, 0]))
+
+
+def test_oracle_follows_a_bias_through_a_first_order_lag():
+    """Centralized observer with the full model, under a smooth controller (PID): the estimate is
+    the bias through 1 - exp(-K t) to within 1 % of it, and the healthy joint's stays near zero."""
+    F, onset = 8.0, 1.5
+    sc = _scenario("paper_config_a", "oracle", duration=2.0, controller="pid",
+                   fault={"joint": 1, "onset": onset, "kind": "bias", "value": F})
+    tr = simulate(sc)
+    K = sc.observer["bandwidth"]
+    w = tr.t >= onset
+    expected = F * (1.0 - np.exp(-K * (tr.t[w] - onset)))
+    assert np.max(np.abs(tr.f_a_hat[w, 0] - expected)) <= 0.01 * F + K * sc.simulation["dt"] * F
+    assert np.max(np.abs(tr.f_a_hat[tr.t >= onset + 0.05, 0] - F)) <= 0.01 * F
+    assert np.max(np.abs(tr.f_a_hat[tr.t >= 1.0, 1])) <= 0.01 * F
+
+
+def test_oracle_under_hard_switching_is_within_the_goal():
+    tr = simulate(_scenario("paper_config_a", "oracle", duration=8.0))
+    assert joint_metrics(tr)[0]["fault_estimate_nrmse"] <= 0.05
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("level", "sensor", "observer.level: must be one of"),
+    ("bandwidth", 20000.0, "observer.bandwidth: must be at most 1 / control_period"),
+    ("bandwidth", 0.0, "observer.bandwidth"),
+])
+def test_bad_observer_fields_give_one_line_errors(field, value, message):
+    raw = shipped("paper_config_a").to_dict()
+    raw["observer"][field] = value
+    with pytest.raises(ScenarioError, match=message) as exc:
+        from_dict(raw)
+    assert "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("name, duration", [("paper_config_a", 8.0), ("paper_config_b", 7.0)])
+def test_torque_sensor_detects_and_isolates_the_paper_faults_within_50_ms(name, duration):
+    """FDI goal at torque_sensor: thresholds from the fault-free twin, detection <= 50 ms on the
+    right joint, no false alarm (fdi.py; the twin runs in the same batch)."""
+    from dftc import fdi
+    from dftc.batch import simulate_many
+    sc = _scenario(name, "torque_sensor", duration=duration)
+    raw = sc.to_dict()
+    raw["faults"], raw["name"] = [], sc.name + "_fault_free"
+    tr, twin = simulate_many([sc, from_dict(raw)])
+    r = fdi.report(tr, twin, sc.fdi)
+    assert r["isolated_joint"] == 1 and r["false_alarms"] == 0
+    delay = r["joints"][0]["detection_delay"]
+    assert delay is not None and delay <= 0.05
+    assert all(j["detection_delay"] is None and j["first_alarm"] is None for j in r["joints"][1:])
