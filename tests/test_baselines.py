@@ -115,3 +115,14 @@ def test_bad_controller_kind_is_a_one_line_error():
     from dftc.scenario import ScenarioError
     with pytest.raises(ScenarioError, match=r"controller.kind: must be one of"):
         from_dict(raw)
+
+
+def test_regime_sweep_presets_change_only_their_keys():
+    from dftc.regime_sweep import PRESETS, _scenario
+    assert PRESETS[1] == ("practical (chosen)", {})
+    sc = _scenario("paper_config_a", {"mu": 20.0}, "dftc_nocomp")
+    assert sc.controller["mu"] == 20.0 and sc.controller["compensate"] is False
+    assert sc.observer["level"] == "torque_sensor" and sc.controller["regime"] == "practical"
+    assert all(sc.controller[k] == v for k, v in PRACTICAL.items() if k != "mu")
+    paper = _scenario("paper_config_a", None, "dftc")
+    assert paper.controller["rho2"] == shipped("paper_config_a").controller["rho2"]

@@ -15,13 +15,15 @@ from .regimes import PRACTICAL
 from .scenario import PAPER, Scenario, shipped
 
 LIBRARY = ("library_incipient_a", "library_intermittent_a", "library_loss_of_effectiveness_a")
-SCENARIOS = (*PAPER, *LIBRARY)
+ROTOR = ("modular_3dof",)    # an arm with rotor inertia on the motor side of each torque sensor
+SCENARIOS = (*PAPER, *LIBRARY, *ROTOR)
 
 NRMSE_GOAL = 0.05            # faulty joint's fault_estimate_nrmse at the torque_sensor level
 SETTLING_GOAL = 0.2          # s, fault_settling_time
 FALSE_ESTIMATE_GOAL = 0.05   # healthy joints' max |f_a_hat| after onset / the fault's peak (strictly below)
 DETECTION_GOAL = 0.05        # s, detection_delay
 TRANSIENT_FACTOR = 1.0 / 3.0  # dftc's tracking_max_transient <= this x dftc_nocomp's (practical regime)
+SWEEP_RATIO = 0.9 * TRANSIENT_FACTOR  # the practical preset is chosen with this margin (regime_sweep.py)
 
 COMMAND = "dftc evaluate --out out/evaluation --docs docs"
 
@@ -39,16 +41,19 @@ def evaluate(out_dir: str | Path, docs_dir: str | Path | None = None, threads: i
             log(f"comparing {name} ({sc.n_joints} joints) ...")
         results[name] = compare(sc, out / name, threads, log=log)
         info[name] = scenario_info(sc)
+    from .regime_sweep import sweep
+    swept = sweep(threads, [n for n in PAPER if n in names], log=log)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "EVALUATION.md").write_text(document(results, info, lambda n: f"{n}/comparison.png"), encoding="utf-8")
+    (out / "EVALUATION.md").write_text(document(results, info, lambda n: f"{n}/comparison.png", swept),
+                                       encoding="utf-8")
     if docs_dir is not None:
         docs = Path(docs_dir)
         figs = docs / "figures" / "evaluation"
         figs.mkdir(parents=True, exist_ok=True)
         for name in results:
             shutil.copy(out / name / "comparison.png", figs / f"{name}.png")
-        (docs / "EVALUATION.md").write_text(document(results, info, lambda n: f"figures/evaluation/{n}.png"),
-                                            encoding="utf-8")
+        (docs / "EVALUATION.md").write_text(document(results, info, lambda n: f"figures/evaluation/{n}.png",
+                                                     swept), encoding="utf-8")
     return results
 
 
@@ -494,9 +499,36 @@ def advice(results: dict[str, list[dict]]) -> list[str]:
     return out
 
 
+def _sweep_lines(swept: list[dict]) -> list[str]:
+    if not swept:
+        return []
+    lines = ["## Choosing the practical regime", "",
+             "dftc at the torque_sensor level (dftc/regime_sweep.py): the printed gains, the chosen practical "
+             "preset and presets around it. `transient ratio` is the faulty joint's tracking_max_transient with "
+             "compensation over without; `healthy RMSE` the worst healthy joint's tracking_rmse_post.", ""]
+    body = [[r["scenario"], r["preset"], r["gains"], _f(r["transient_ratio"]), _f(r["torque_tv"]),
+             _f(r["healthy_rmse_post_max"]), _f(r["completed"])] for r in swept]
+    lines += _table(["scenario", "preset", "gains", "transient ratio", "faulty torque_tv [N m/s]",
+                     "healthy RMSE [rad]", "completed"], body) + [""]
+    presets = list(dict.fromkeys(r["preset"] for r in swept))
+    ok = [p for p in presets
+          if all(_le(r["transient_ratio"], SWEEP_RATIO) and r["completed"] for r in swept if r["preset"] == p)]
+    worst = {p: max((r["healthy_rmse_post_max"] for r in swept if r["preset"] == p and r["healthy_rmse_post_max"]
+                     is not None), default=None) for p in ok}
+    if ok and all(v is not None for v in worst.values()):
+        best = min(ok, key=worst.get)
+        lines += [f"Presets whose transient ratio is at most {SWEEP_RATIO:.2g} (1/{1 / TRANSIENT_FACTOR:g} with a "
+                  f"10 % margin) on every configuration here: {'; '.join(ok)}. Of those, {best} keeps the worst "
+                  f"healthy joint closest to its trajectory ({worst[best]:.3g} rad).", ""]
+    else:
+        lines += [f"No preset here keeps the transient ratio at most {SWEEP_RATIO:.2g} on every configuration.", ""]
+    return lines
+
+
 def document(results: dict[str, list[dict]], info: dict[str, dict] | None = None,
-             image=lambda name: f"{name}/comparison.png") -> str:
-    """EVALUATION.md from the rows of each scenario (``info``: scenario_info per name, optional)."""
+             image=lambda name: f"{name}/comparison.png", swept: list[dict] | None = None) -> str:
+    """EVALUATION.md from the rows of each scenario (``info``: scenario_info per name, optional;
+    ``swept``: regime_sweep.sweep rows, optional)."""
     info = info or {}
     names = list(results)
     lines = ["# Evaluation: controllers, gain regimes and observer levels under actuator faults", "",
@@ -510,6 +542,7 @@ def document(results: dict[str, list[dict]], info: dict[str, dict] | None = None
         lines += _scenario_lines(name, results[name], info, image)
     lines += _coupling_lines(results)
     lines += _independence_lines(results)
+    lines += _sweep_lines(swept or [])
     lines += ["## Choosing a controller for a modular arm", ""]
     lines += [f"- {s}" for s in advice(results)] + [""]
     lines += READING

@@ -1,0 +1,60 @@
+"""Why the practical regime's gains: DFTC at the torque-sensor level with the printed gains, the
+chosen preset (regimes.PRACTICAL) and presets around it, with and without fault compensation.
+
+For each preset and paper configuration: the faulty joint's tracking_max_transient with
+compensation over without it (what compensation buys), its torque_tv (chatter), and the worst
+healthy joint's tracking_rmse_post (what the lower gains cost the joints the fault does not touch).
+"""
+from __future__ import annotations
+
+from .batch import simulate_many
+from .compare import transient
+from .metrics import joint_metrics
+from .regimes import PRACTICAL, variant
+from .scenario import PAPER, from_dict, shipped
+
+# (label, changes to the practical preset; None: the paper regime, the scenario's printed gains)
+PRESETS = (
+    ("printed gains (paper regime)", None),
+    ("practical (chosen)", {}),
+    ("practical, mu = 20", {"mu": 20.0}),
+    ("practical, mu = 50", {"mu": 50.0}),
+    ("practical, mu = 200", {"mu": 200.0}),
+    ("practical, rho2 = 2", {"rho2": 2.0}),
+    ("practical, rho2 = 20", {"rho2": 20.0}),
+    ("practical, boundary_layer = 0.01", {"boundary_layer": 0.01}),
+)
+
+
+def _scenario(name: str, changes: dict | None, controller: str):
+    sc = variant(shipped(name), controller, "paper" if changes is None else "practical", "torque_sensor")
+    if not changes:
+        return sc
+    raw = sc.to_dict()
+    raw["controller"].update(changes)
+    raw["name"] = sc.name + "__" + "_".join(f"{k}{v:g}".replace(".", "p") for k, v in changes.items())
+    return from_dict(raw, sc.source)
+
+
+def sweep(threads: int | None = None, names=PAPER, log=None) -> list[dict]:
+    """One row per preset and scenario (see the module docstring)."""
+    rows = []
+    for name in names:
+        if log:
+            log(f"regime sweep on {name} ({len(PRESETS)} presets) ...")
+        runs = [_scenario(name, ch, c) for _, ch in PRESETS for c in ("dftc", "dftc_nocomp")]
+        traces = simulate_many(runs, threads)
+        for k, (label, changes) in enumerate(PRESETS):
+            tr, tn = traces[2 * k], traces[2 * k + 1]
+            onset = min(tr.fault_onsets)
+            j = min(runs[2 * k].faults, key=lambda f: f["onset"])["joint"] - 1
+            a, b = transient(tr, onset)[j], transient(tn, onset)[j]
+            m = joint_metrics(tr)
+            healthy = [x["tracking_rmse_post"] for x in m if not x["faulty"]]
+            rows.append({"scenario": name, "preset": label,
+                         "gains": "as written" if changes is None else
+                         ", ".join(f"{key} = {v:g}" for key, v in {**PRACTICAL, **changes}.items()),
+                         "transient_ratio": a / b if a is not None and b else None,
+                         "torque_tv": m[j]["torque_tv"], "healthy_rmse_post_max": max(healthy) if healthy else None,
+                         "completed": tr.completed and tn.completed})
+    return rows
