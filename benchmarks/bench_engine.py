@@ -232,6 +232,7 @@ def memory() -> dict:
     def run(duration):
         out = subprocess.run([sys.executable, "-c", _MEMORY, str(duration)], check=True, capture_output=True, text=True)
         return json.loads(out.stdout)
+    run(0.01)                     # compiles into the disk cache if the code changed; not counted
     idle, long = run(0.01), run(600.0)
     n = 2
     return {"peak_mem_600s_mb": long["rss_mb"], "peak_mem_0.01s_mb": idle["rss_mb"],

@@ -346,6 +346,9 @@ def take_inputs(loop, scenario):
         raise ValueError(f"{who} covers the closed-form 2-link plant (robot.model = 'config_a')")
     if any(f.get("kind", "expression") != "expression" for f in scenario.faults):
         raise ValueError(f"{who} covers expression faults only")
+    if scenario.observer["level"] != "local" or scenario.controller["kind"] != "dftc":
+        raise ValueError(f"{who} covers the paper's DSMO and DFTC controller only (observer.level = 'local', "
+                         "controller.kind = 'dftc')")
     loop.scenario, loop.built, loop.n = scenario, b, 2
     loop.dt = float(scenario.simulation["dt"])
     loop.ctrl_every = int(b.ctrl_every)

@@ -126,3 +126,32 @@ def test_regime_sweep_presets_change_only_their_keys():
     assert all(sc.controller[k] == v for k, v in PRACTICAL.items() if k != "mu")
     paper = _scenario("paper_config_a", None, "dftc")
     assert paper.controller["rho2"] == shipped("paper_config_a").controller["rho2"]
+
+
+def test_pid_integral_stops_while_the_command_is_at_its_limit_and_pushes_further():
+    sc = _short("paper_config_a", "pid", 1.0)
+    b = build(sc)
+    p = b.params[0].copy()
+    p[L.U_MAX] = 1.0
+    jm = JointModule(p, b.networks, Ts=1e-4)
+    jm.reset(0.0, 0.0)
+    for _ in range(5):                                   # e = 0.5 rad: KP e >> 1 N m, saturated
+        assert jm.step(0.0, 0.0, 0.5, 0.0, 0.0) == 1.0
+    assert jm.state[L.PID_INT] == 0.0
+    jm.state[L.PID_INT] = 10.0 / p[L.PID_KI]             # the integral alone asks for +10 N m
+    jm.step(0.0, 0.0, -1e-4, 0.0, 0.0)                   # saturated at +1 while e < 0: unwinding is allowed
+    assert jm.state[L.PID_INT] == pytest.approx(10.0 / p[L.PID_KI] - 1e-4 * 1e-4, rel=1e-12)
+    jm.state[L.PID_INT] = 0.0
+    jm.step(0.0, 0.0, 1e-6, 0.0, 0.0)                    # unsaturated: integrates Ts e
+    assert jm.state[L.PID_INT] == pytest.approx(1e-10, rel=1e-9)
+
+
+def test_paper_variant_of_a_practical_scenario_has_the_printed_gains():
+    from dftc.scenario import CONTROLLER
+    raw = shipped("paper_config_a").to_dict()
+    raw["controller"] = {"regime": "practical"}
+    sc = from_dict(raw)
+    assert sc.controller["mu"] == PRACTICAL["mu"]
+    v = variant(sc, "dftc", "paper", "local")
+    assert v.controller["regime"] == "paper"
+    assert all(v.controller[k] == CONTROLLER[k][1] for k in PRACTICAL)

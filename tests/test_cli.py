@@ -308,7 +308,7 @@ def test_run_reports_detection_from_its_fault_free_twin(tmp_path, capsys):
     p = write_scenario(tmp_path / "sensed.toml", raw)
     code, out, err = run_main(["run", p, "--out", tmp_path / "o", "--no-figures"], capsys)
     assert code == 0, err
-    assert "1 fault-free twins" in out
+    assert "its fault-free twin (detection thresholds) ran in" in out
     assert not (tmp_path / "o" / "sensed_a_nofault").exists()      # the twin only sets thresholds
     det = json.loads((tmp_path / "o" / "sensed_a" / "metrics.json").read_text())["detection"]
     assert det["isolated_joint"] == 1 and det["false_alarms"] == 0

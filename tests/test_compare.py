@@ -56,7 +56,7 @@ def test_variants_are_21_with_the_regime_only_on_dftc():
         assert r != NO_REGIME or not c.startswith("dftc")
 
 
-def test_explained_share_helper():
+def test_explained_share_cases():
     rng = np.random.default_rng(1)
     z = rng.normal(size=500)
     assert explained_share(3.0 * z, z) == pytest.approx(1.0, abs=1e-12)
@@ -147,10 +147,11 @@ def test_rows_equal_the_variants_run_alone(compared):
             err = tr.f_a_hat[settled, i] - tr.f_a[settled, i]
             assert r["coupling_explained"] == explained_share(err, tr.coupling[settled, i])
             assert r["coupling_explained"] is None or 0.0 <= r["coupling_explained"] <= 1.0
+            assert r["detection_delay"] == rep["joints"][i]["detection_delay"]   # each joint's own
             if r["faulty"]:
                 assert r["false_estimate_ratio"] is None
-                assert r["detection_delay"] == rep["joints"][i]["detection_delay"]
             else:
+                assert r["detection_delay"] is None
                 assert r["false_estimate_ratio"] == pytest.approx(np.max(np.abs(tr.f_a_hat[after, i])) / peak,
                                                                   rel=1e-12)
             assert r["isolated_joint"] == rep["isolated_joint"]

@@ -91,7 +91,8 @@ def test_local_estimate_carries_the_coupling():
 
 def test_oracle_follows_a_bias_through_a_first_order_lag():
     """Centralized observer with the full model, under a smooth controller (PID): the estimate is
-    the bias through 1 - exp(-K t) to within 1 % of it, and the healthy joint's stays near zero."""
+    the bias through 1 - exp(-K t) to within 1 % of it plus one sample of that curve's initial slope
+    (K Ts F: the estimate starts a sample late), and the healthy joint's stays near zero."""
     F, onset = 8.0, 1.5
     sc = _scenario("paper_config_a", "oracle", duration=2.0, controller="pid",
                    fault={"joint": 1, "onset": onset, "kind": "bias", "value": F})
@@ -116,6 +117,7 @@ def test_oracle_under_hard_switching_is_within_the_goal():
 ])
 def test_bad_observer_fields_give_one_line_errors(field, value, message):
     raw = shipped("paper_config_a").to_dict()
+    raw["observer"]["level"] = "torque_sensor"
     raw["observer"][field] = value
     with pytest.raises(ScenarioError, match=message) as exc:
         from_dict(raw)
@@ -137,3 +139,55 @@ def test_torque_sensor_detects_and_isolates_the_paper_faults_within_50_ms(name, 
     delay = r["joints"][0]["detection_delay"]
     assert delay is not None and delay <= 0.05
     assert all(j["detection_delay"] is None and j["first_alarm"] is None for j in r["joints"][1:])
+
+
+@pytest.mark.parametrize("table, value, message", [
+    ("fdi", {"margin": 0.5}, "fdi.margin: must be >= 1"),
+    ("fdi", {"window": 1.0}, "fdi.window: unknown key"),
+    ("baselines", {"pid": {"bandwidth": -1.0}}, "baselines.pid.bandwidth: must be > 0"),
+    ("baselines", {"lqr": {}}, "baselines.lqr: unknown key"),
+])
+def test_bad_baseline_and_detection_fields_give_one_line_errors(table, value, message):
+    raw = shipped("paper_config_a").to_dict()
+    raw[table] = value
+    with pytest.raises(ScenarioError, match=message) as exc:
+        from_dict(raw)
+    assert "\n" not in str(exc.value)
+
+
+def test_sensed_torque_is_the_link_side_inverse_dynamics():
+    """tau_s against Pinocchio: RNEA of the arm without its rotors at the plant's own acceleration
+    (the rotors' inertia torque J ddq stays on the motor side of the sensor), with a fault acting."""
+    import pinocchio as pin
+    from dftc.engine.loop import sensed_torques
+    from dftc.faults import FaultTable
+    from dftc.robot.chain import to_pinocchio
+    sc = _scenario("modular_3dof", "torque_sensor",
+                   fault={"joint": 2, "onset": 0.0, "kind": "bias", "value": 3.0})
+    b = build(sc)
+    cf, chain = b.plant.compiled()
+    armature = b.plant.chain.arrays().armature
+    assert np.all(armature > 0.0)
+    model = to_pinocchio(b.plant.chain)
+    model.armature = np.zeros(b.plant.n)        # the link side: no rotor
+    data = model.createData()
+    faults = FaultTable.from_scenario(sc.faults, sc.programs).compiled(sc.simulation["dt"])
+    work, n = b.plant.workspace(), b.plant.n
+    rng = np.random.default_rng(11)
+    for _ in range(10):
+        q, dq, u = rng.uniform(-1.5, 1.5, n), rng.uniform(-2, 2, n), rng.uniform(-20, 20, n)
+        tau, ddq, tau_s = np.zeros(n), np.zeros(n), np.zeros(n)
+        sensed_torques(cf, chain, work, b.plant.friction, faults, 5, 0.0, q, dq, u, tau, armature, ddq, tau_s)
+        link = pin.rnea(model, data, q, dq, ddq)
+        assert np.max(np.abs(tau_s - link)) <= 1e-9 * max(1.0, np.max(np.abs(link)))
+        assert abs(tau[1] - u[1] - 3.0) <= 1e-12            # the bias acts in that step
+        assert np.max(np.abs(armature * ddq)) > 1e-3          # the rotor term is not negligible here
+
+
+def test_bandwidth_limit_applies_only_to_the_levels_that_use_it():
+    raw = shipped("paper_config_a").to_dict()
+    raw["simulation"].update(dt=1e-3, control_period=5e-3)        # K Ts = 300 x 5e-3 > 1
+    assert from_dict(raw).observer["level"] == "local"
+    raw["observer"]["level"] = "torque_sensor"
+    with pytest.raises(ScenarioError, match="observer.bandwidth: must be at most 1 / control_period = 200"):
+        from_dict(raw)

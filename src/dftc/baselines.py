@@ -19,7 +19,7 @@ from .controller import switching
 from .local_model import friction, gravity
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def pid_step(p, x, q, dq, qd, dqd, Ts):
     """Decentralized PID torque of one joint; integrates e_i unless the command is saturated."""
     e = qd - q
@@ -29,7 +29,7 @@ def pid_step(p, x, q, dq, qd, dqd, Ts):
     return u
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def smc_step(p, q, dq, qd, dqd, ddqd):
     """Per-joint sliding-mode torque with a boundary layer on the nominal local model."""
     e = qd - q

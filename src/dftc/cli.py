@@ -91,7 +91,10 @@ def _run(args) -> int:
     from .reproduce import fault_free
     twins = [fault_free(sc) for sc in scenarios if sc.faults and not args.no_detection]
     runs = scenarios + twins
-    traces = [simulate(runs[0])] if len(runs) == 1 else simulate_many(runs, args.threads)
+    if len(scenarios) == 1:       # one file: its own timing, then its twin
+        traces = [simulate(r) for r in runs]
+    else:
+        traces = simulate_many(runs, args.threads)
     twin_of = dict(zip([sc.name for sc in scenarios if sc.faults and not args.no_detection], traces[len(scenarios):]))
     code = 0
     for sc, tr in zip(scenarios, traces):
@@ -101,9 +104,11 @@ def _run(args) -> int:
         if not tr.completed:
             print(f"dftc: {sc.name}: {tr.message}", file=sys.stderr)
             code = EXIT_DIVERGED
-    if len(traces) > 1:
+    if len(scenarios) > 1:
         print(f"batch of {len(traces)} runs ({len(twins)} fault-free twins for detection) in "
               f"{sum(t.wall_time_s for t in traces):.2f} s")
+    elif twins:
+        print(f"its fault-free twin (detection thresholds) ran in {traces[1].wall_time_s:.2f} s")
     return code
 
 

@@ -125,16 +125,16 @@ def _ratio(a, b):
     return a / b if a is not None and b is not None and b > 0.0 else None
 
 
-def _run_fdi(trace: Trace, twin: Trace, settings: dict) -> dict:
+def _run_fdi(trace: Trace, twin: Trace, settings: dict) -> list[dict]:
+    """Per joint: its own detection_delay (None for a healthy joint or a missed fault) and the run's
+    isolated_joint and false_alarms; all None when the twin calibrates no threshold (it diverged)."""
     from . import fdi
     try:
         rep = fdi.report(trace, twin, settings)
-    except ValueError:          # a fault-free twin that diverged calibrates no threshold
-        return {"detection_delay": None, "isolated_joint": None, "false_alarms": None}
-    delays = [j["detection_delay"] for j in rep["joints"]
-              if j["joint"] in trace.fault_joints and j.get("detection_delay") is not None]
-    return {"detection_delay": _finite(min(delays)) if delays else None,
-            "isolated_joint": rep.get("isolated_joint"), "false_alarms": rep.get("false_alarms")}
+    except ValueError:
+        return [{"detection_delay": None, "isolated_joint": None, "false_alarms": None}] * trace.n_joints
+    return [{"detection_delay": _finite(j["detection_delay"]) if j["detection_delay"] is not None else None,
+             "isolated_joint": rep["isolated_joint"], "false_alarms": rep["false_alarms"]} for j in rep["joints"]]
 
 
 def rows_of_run(controller: str, regime: str, observer: str, trace: Trace, twin: Trace,
@@ -160,12 +160,12 @@ def rows_of_run(controller: str, regime: str, observer: str, trace: Trace, twin:
         row.update({k: v for k, v in m.items() if k not in ("joint", "faulty")})
         row.update({
             "tracking_max_transient": trans[i],
-            **fdi,
+            **fdi[i],
             "post_pre_ratio": _ratio(m["tracking_rmse_post"], m["tracking_rmse_pre"]),
             "post_pre_ratio_fault_free": free_ratio[i],
             "coupling_explained": explained_share(err, trace.coupling[settled, i]),
             "false_estimate_ratio": _finite(false_est),
-            "completed": bool(trace.completed),
+            "completed": bool(trace.completed and twin.completed),
         })
         rows.append({k: _finite(v) if not isinstance(v, str) else v for k, v in row.items()})
     return rows

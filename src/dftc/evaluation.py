@@ -41,9 +41,12 @@ def evaluate(out_dir: str | Path, docs_dir: str | Path | None = None, threads: i
             log(f"comparing {name} ({sc.n_joints} joints) ...")
         results[name] = compare(sc, out / name, threads, log=log)
         info[name] = scenario_info(sc)
+    from .compare import write_rows
     from .regime_sweep import sweep
     swept = sweep(threads, [n for n in PAPER if n in names], log=log)
     out.mkdir(parents=True, exist_ok=True)
+    if swept:
+        write_rows(swept, out / "regime_sweep.csv")
     (out / "EVALUATION.md").write_text(document(results, info, lambda n: f"{n}/comparison.png", swept),
                                        encoding="utf-8")
     if docs_dir is not None:
@@ -222,8 +225,8 @@ def _what_is_compared(info: dict) -> list[str]:
         "torque; the coupling torque of the other joints enters it like a fault.",
         "- `torque_sensor`, decentralized: a momentum observer on the module's own output-torque sensor; it "
         "needs a joint torque sensor in each module.",
-        "- `oracle`, **centralized**: the fault torque from the whole arm's model and every joint's state, an "
-        "upper bound for any observer.",
+        "- `oracle`, **centralized**: the fault torque from the whole arm's model and every joint's state "
+        "(position, velocity, torque), a model-based reference for observers without torque sensing.",
         "",
         "Column `decentralized` is false for the oracle observer or the computed-torque controller. Each of the "
         f"{len(variants())} variants also runs without its faults (the fault-free twin): it sets the "
@@ -279,13 +282,14 @@ def _scenario_lines(name, rows, info, image) -> list[str]:
 def _coupling_lines(results) -> list[str]:
     lines = ["## Where the local estimate's error comes from", "",
              "A module's local observer sees only its own joint; the coupling torque Z_i of the other joints "
-             "(Eq 2) acts on it like an actuator fault. Per joint, dftc in the paper regime: the local level's "
-             "estimate error, the coupling's RMS, the share of the squared error that the coupling explains "
-             "(`coupling_explained`), and the torque_sensor level's estimate error for the same controller.", ""]
+             "(Eq 2) acts on it like an actuator fault. Per joint, dftc_nocomp in the paper regime (the estimate is "
+             "not fed back, so the local and torque_sensor levels run the very same closed loop): the local "
+             "level's estimate error, the coupling's RMS, the share of the squared error that the coupling "
+             "explains (`coupling_explained`), and the torque_sensor level's estimate error.", ""]
     body, shares, better, total = [], [], 0, 0
     for name in _paper(results):
-        for r in pick(results[name], "dftc", "paper", "local"):
-            ts = _one(results[name], "dftc", "paper", "torque_sensor", r["joint"])
+        for r in pick(results[name], "dftc_nocomp", "paper", "local"):
+            ts = _one(results[name], "dftc_nocomp", "paper", "torque_sensor", r["joint"])
             ts_rmse = _value(ts, "fault_estimate_rmse")
             removed = (1.0 - ts_rmse / r["fault_estimate_rmse"]
                        if ts_rmse is not None and r["fault_estimate_rmse"] else None)
@@ -310,9 +314,9 @@ def _coupling_lines(results) -> list[str]:
     lines += ["`coupling_explained` is a sample-by-sample regression: under hard switching most of Z_i is "
               "inertial coupling at the sample rate, which the observer passes through its own dynamics, so a "
               "single gain cannot explain it all and the share understates the coupling's part. The causal test "
-              "is the last column: the torque-sensor level is the same module with its coupling measured (Z_i "
-              "moves into the sensed torque, D16 in docs/derivation.md), and what is left is the part of the "
-              "error that is not coupling. tests/test_joint_module.py shows the other side: one module alone, "
+              "is the last column: on the same trajectory, the torque-sensor level is the same module with its "
+              "coupling measured (Z_i moves into the sensed torque, D16 in docs/derivation.md), and what is left "
+              "is the part of the error that is not coupling. tests/test_joint_module.py shows the other side: one module alone, "
               "without coupling, estimates its fault within 5 % RMS with the local observer.", ""]
     return lines
 
@@ -400,6 +404,16 @@ def advice(results: dict[str, list[dict]]) -> list[str]:
             ct_better += ct["tracking_max_transient"] < best["tracking_max_transient"]
     if parts:
         out.append("Smallest faulty-joint transient among the decentralized variants: " + "; ".join(parts) + ".")
+    beaten, tot = 0, 0
+    for name in names:
+        d = _best(fr[name], "tracking_max_transient", lambda r: r["controller"] == "dftc")
+        b = _best(fr[name], "tracking_max_transient", lambda r: r["controller"] in ("pid", "smc", "computed_torque"))
+        if d is not None and b is not None:
+            tot += 1
+            beaten += d["tracking_max_transient"] < b["tracking_max_transient"]
+    if tot:
+        out.append(f"The best dftc variant has a smaller faulty-joint transient than the best baseline (pid, smc, "
+                   f"computed_torque, any observer level) on {beaten} of {tot} scenarios.")
     if ct_total:
         out.append(f"Centralized computed torque, which needs the whole arm's model and every joint's state, has a "
                    f"smaller transient than that on {ct_better} of {ct_total} scenarios.")
@@ -534,7 +548,8 @@ def document(results: dict[str, list[dict]], info: dict[str, dict] | None = None
     lines = ["# Evaluation: controllers, gain regimes and observer levels under actuator faults", "",
              f"Regenerate with `make evaluation` (`{COMMAND}`); one scenario alone: `dftc compare <scenario> "
              "--out DIR` (DIR/comparison.csv, comparison.json, comparison.png). Every number below is computed "
-             f"from those rows. Scenarios: {', '.join(names)}.", ""]
+             "from those rows, or, in \"Choosing the practical regime\", from the sweep's rows "
+             f"(out/evaluation/regime_sweep.csv). Scenarios: {', '.join(names)}.", ""]
     lines += _what_is_compared(info)
     lines += _goal_lines(results)
     lines += ["## Scenarios", ""]

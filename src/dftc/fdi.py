@@ -75,6 +75,8 @@ def thresholds(fault_free: Trace, settings: dict) -> np.ndarray:
     fault-free trace has no sample at or after ``arm_after`` or its residual
     there is not finite (a diverged run cannot calibrate anything).
     """
+    if not fault_free.completed:
+        raise ValueError("fdi: the fault-free twin diverged, so it calibrates no threshold")
     arm_after = float(settings["arm_after"])
     counted = np.asarray(fault_free.t) >= arm_after
     if not counted.any():

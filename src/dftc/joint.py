@@ -2,8 +2,12 @@
 
 ``joint_step`` is what a joint module's processor runs once per sample period:
 its inputs are that joint's measured position and velocity, its own reference,
-its own parameter row and its own state row. Nothing about any other joint
-enters, which is the decentralized structure of the paper (Fig 1).
+its own parameter row and its own state row, and at observer level torque_sensor
+its own sensed output torque. Nothing about any other joint enters, which is the
+decentralized structure of the paper (Fig 1). The two labelled centralized
+variants hand the module a value computed outside it: the oracle's fault
+estimate (observer level oracle) and the computed-torque command (controller
+kind computed_torque), both from engine/central.py.
 """
 from __future__ import annotations
 
@@ -126,14 +130,24 @@ class JointModule:
         self.state[:] = 0.0
         self.state[L.X1_HAT] = q0
         self.state[L.X2_HAT] = dq0
-        self.state[L.MO_INT] = self.params[L.J_ROT] * dq0
+        self.state[L.MO_INT] = np.nan
 
-    def step(self, q: float, dq: float, qd: float, dqd: float, ddqd: float, tau_s: float = 0.0,
-             fa_given: float = 0.0, u_given: float = 0.0) -> float:
-        """Run one sample with this joint's own signals (``tau_s``: the sensed output torque, for
-        observer level torque_sensor); returns the torque command."""
-        return joint_step(self.params, self.state, q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given,
-                          *self._arrays, self._scratch, self.Ts)
+    def step(self, q: float, dq: float, qd: float, dqd: float, ddqd: float, tau_s: float | None = None,
+             fa_given: float | None = None, u_given: float | None = None) -> float:
+        """Run one sample with this joint's own signals; returns the torque command.
+
+        ``tau_s``: the sensed output torque (needed at observer level torque_sensor); ``fa_given``:
+        the centralized oracle's estimate (level oracle); ``u_given``: the centralized
+        computed-torque command (controller kind computed_torque)."""
+        p = self.params
+        for value, needed, what in ((tau_s, p[L.OBS_LEVEL] == L.OBS_TORQUE_SENSOR, "tau_s: observer level torque_sensor"),
+                                    (fa_given, p[L.OBS_LEVEL] == L.OBS_ORACLE, "fa_given: observer level oracle"),
+                                    (u_given, p[L.CTRL_KIND] == L.CTRL_COMPUTED_TORQUE,
+                                     "u_given: controller computed_torque")):
+            if needed and value is None:
+                raise ValueError(f"{what} needs this input at every step")
+        return joint_step(self.params, self.state, q, dq, qd, dqd, ddqd, tau_s or 0.0, fa_given or 0.0,
+                          u_given or 0.0, *self._arrays, self._scratch, self.Ts)
 
     @property
     def fault_estimate(self) -> float:

@@ -7,7 +7,7 @@ scenario's [controller] table does not write itself.
 """
 from __future__ import annotations
 
-from .scenario import Scenario, from_dict
+from .scenario import CONTROLLER, Scenario, from_dict
 
 PRACTICAL = {
     "rho2": 5.0,             # switching gain of Eq (48), 1/40 of the printed 200
@@ -31,6 +31,8 @@ def variant(sc: Scenario, controller: str, regime: str = "paper", observer: str 
     if controller.startswith("dftc"):
         if regime == "practical":
             ct = {k: v for k, v in ct.items() if k not in PRACTICAL}
+        elif sc.controller["regime"] == "practical":    # back to the printed values of those keys
+            ct.update({k: CONTROLLER[k][1] for k in PRACTICAL})
         ct["regime"] = regime
         ct["kind"] = "dftc"
         ct["compensate"] = controller == "dftc"

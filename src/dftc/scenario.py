@@ -254,7 +254,7 @@ BASELINES = {
 }
 FDI = {
     "margin": (_num(1.0), 2.0),          # threshold = margin x the fault-free run's peak residual ...
-    "floor": (_num(0.0), 0.1),           # ... and at least this many N m
+    "floor": (_num(0.0, lo_open=True), 0.1),   # ... and at least this many N m
     "arm_after": (_num(0.0), 1.0),       # s; alarms before this time are not counted (start transient)
     "filter": (_num(0.0), 0.005),        # s; time constant of the residual's low-pass filter
 }
@@ -370,7 +370,7 @@ def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
         raise ScenarioError("simulation.duration: more than 2e8 steps; raise dt or shorten the run")
 
     observer = _table("observer", raw.get("observer", {}), OBSERVER)
-    if observer["bandwidth"] * simulation["control_period"] > 1.0:
+    if observer["level"] != "local" and observer["bandwidth"] * simulation["control_period"] > 1.0:
         raise ScenarioError(f"observer.bandwidth: must be at most 1 / control_period = "
                             f"{1.0 / simulation['control_period']:g} 1/s, got {observer['bandwidth']:g}")
     ct_raw = raw.get("controller", {})

@@ -14,7 +14,7 @@ from .joint import Networks
 from .rbf import RBFLayout
 from .robot.arms import plant_of
 from .robot.plant import Plant, local_array
-from .scenario import Scenario
+from .scenario import CONTROLLER_KINDS, OBSERVER_LEVELS, Scenario
 from .trace import SIGNALS, Trace
 
 
@@ -45,8 +45,9 @@ def networks_of(sc: Scenario) -> Networks:
     )
 
 
-OBS_LEVELS = {"local": L.OBS_LOCAL, "torque_sensor": L.OBS_TORQUE_SENSOR, "oracle": L.OBS_ORACLE}
-CTRL_KINDS = {"dftc": L.CTRL_DFTC, "pid": L.CTRL_PID, "computed_torque": L.CTRL_COMPUTED_TORQUE, "smc": L.CTRL_SMC}
+# the scenario's names -> the codes the compiled step branches on
+OBS_LEVELS = dict(zip(OBSERVER_LEVELS, (L.OBS_LOCAL, L.OBS_TORQUE_SENSOR, L.OBS_ORACLE), strict=True))
+CTRL_KINDS = dict(zip(CONTROLLER_KINDS, (L.CTRL_DFTC, L.CTRL_PID, L.CTRL_COMPUTED_TORQUE, L.CTRL_SMC), strict=True))
 
 
 def joint_params(sc: Scenario, plant: Plant, split: list[dict]) -> np.ndarray:
@@ -107,7 +108,7 @@ def initial_states(b: Built) -> np.ndarray:
     js = np.zeros((b.plant.n, b.networks.state_width))
     js[:, L.X1_HAT] = b.q0
     js[:, L.X2_HAT] = b.dq0
-    js[:, L.MO_INT] = b.params[:, L.J_ROT] * b.dq0
+    js[:, L.MO_INT] = np.nan        # the torque-sensor observer starts its integral at the first sample
     return js
 
 

@@ -19,11 +19,15 @@ from . import layout as L
 from .local_model import friction
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def torque_sensor_estimate(p, x, q, dq, tau_s, Ts):
     """f-hat_ia of this sample from the sensed tau_si (read at the end of the last period) and the
     torque held over that period, x[U]; advances the integral by one period (rectangle rule at the
-    sample). ``x[MO_INT]`` must start at J_i dq_i(0) (initial_states), so that r_i(0) = 0."""
+    sample). ``x[MO_INT]`` starts as NaN (initial_states): the first sample has no period behind
+    it, so it only starts the integral at J_i dq_i, and r_i = 0 there."""
+    if x[L.MO_INT] != x[L.MO_INT]:
+        x[L.MO_INT] = p[L.J_ROT] * dq
+        return 0.0
     r_prev = x[L.FA_HAT]
     x[L.MO_INT] += Ts * (x[L.U] - friction(p, q, dq) - tau_s + r_prev)
     return p[L.OBS_BW] * (p[L.J_ROT] * dq - x[L.MO_INT])

@@ -2,7 +2,8 @@
 
 Two users, both labelled as not decentralized wherever they are reported:
 
-* observer level ``oracle``: an upper bound for any fault observer. Over one sample period the
+* observer level ``oracle``: a model-based reference for fault observers that measure no torque
+  (q, dq and u of every joint, the exact model). Over one sample period the
   plant with the nominal model predicts dq(t_k) from dq(t_{k-1}) by the trapezoidal rule on the
   fault-free accelerations; the misprediction, times M(q), is the fault torque, low-passed with
   the bandwidth K of the torque-sensor level (docs/derivation.md, D17).
@@ -17,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from .. import layout as L
+from ..robot.chain import _cholesky_solve_inplace
 from ..robot.plant import accelerations
 
 
@@ -26,13 +28,32 @@ def free_motion(plant_cf, plant_chain, work, friction, q, dq, tau, col, a0, Minv
     n = q.shape[0]
     for i in range(n):
         tau[i] = 0.0
-    accelerations(plant_cf, plant_chain, work, friction, q, dq, tau, a0)
-    for j in range(n):
-        tau[j] = 1.0
+    for j in range(-1, n):          # j = -1: zero torque; then a unit torque on joint j
+        if j >= 0:
+            tau[j] = 1.0
         accelerations(plant_cf, plant_chain, work, friction, q, dq, tau, col)
-        tau[j] = 0.0
+        if j < 0:
+            for i in range(n):
+                a0[i] = col[i]
+        else:
+            tau[j] = 0.0
+            for i in range(n):
+                Minv[i, j] = col[i] - a0[i]
+
+
+@njit(cache=True)
+def invert_spd(Minv, A, e, col, M):
+    """M = (M^-1)^-1 column by column (Cholesky; n is a handful of joints); A, e, col are work."""
+    n = Minv.shape[0]
+    for j in range(n):
         for i in range(n):
-            Minv[i, j] = col[i] - a0[i]
+            e[i] = 0.0
+            for k in range(n):
+                A[i, k] = Minv[i, k]
+        e[j] = 1.0
+        _cholesky_solve_inplace(A, e, col)
+        for i in range(n):
+            M[i, j] = col[i]
 
 
 @njit(cache=True)

@@ -21,7 +21,7 @@ from ..faults import add_fault_torques
 from ..joint import joint_step
 from ..robot.plant import accelerations
 from ..trajectory import reference
-from .central import accel_with, computed_torque, free_motion, oracle_update
+from .central import accel_with, computed_torque, free_motion, invert_spd, oracle_update
 
 # row of each recorded signal in the record array (same order as trace.SIGNALS)
 R_Q, R_QD, R_DQ, R_U, R_FA, R_FAHAT, R_Z, R_X1, R_X2, R_DELTA, R_GHAT, R_E2, R_SP, R_SV = range(14)
@@ -36,6 +36,17 @@ def _derivative(plant_cf, plant_chain, work, friction, faults, step, t, q, dq, u
         tau[i] = u[i]
     add_fault_torques(faults, step, t, q, dq, tau)
     accelerations(plant_cf, plant_chain, work, friction, q, dq, tau, ddq)
+
+
+@njit(cache=True)
+def sensed_torques(plant_cf, plant_chain, work, friction, faults, step, t, q, dq, u, tau, armature, ddq, tau_s):
+    """What each module's output-torque sensor reads with the torque of plant step ``step`` acting:
+    tau_s = u + f_a - F(q, dq) - J ddq, the torque the rotor and gear pass on to the link (D16).
+    Not inlined: it runs once per sample, and one more copy of the plant would only cost compile time."""
+    _derivative(plant_cf, plant_chain, work, friction, faults, step, t, q, dq, u, tau, ddq)
+    n = q.shape[0]
+    for i in range(n):
+        tau_s[i] = work[work.shape[0] - n + i] - armature[i] * ddq[i]
 
 
 @njit(cache=True)
@@ -89,6 +100,8 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
     dq_prev = np.zeros(n)
     Minv = np.zeros((n, n))
     M = np.zeros((n, n))
+    A_work = np.zeros((n, n))
+    e_work = np.zeros(n)
     n_rec = 0
     sample = 0
     for k in range(n_steps):
@@ -97,13 +110,12 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
         if k % ctrl_every == 0:
             for i in range(n):
                 qd_now[i], dqd_now[i], ddqd_now[i] = reference(terms, counts, offsets, i, t)
-            if sense:    # link-side torque at the end of the last step: tau_s = u + f_a - F - J ddq
-                _derivative(plant_cf, plant_chain, work, friction, faults, k - 1, t, q, dq, u, tau, ddq_s)
-                for i in range(n):
-                    tau_s[i] = work[work.shape[0] - n + i] - armature[i] * ddq_s[i]
+            if sense:    # the sensors read at the end of the last step, before the new command acts
+                sensed_torques(plant_cf, plant_chain, work, friction, faults, k - 1, t, q, dq, u, tau, armature,
+                               ddq_s, tau_s)
             if oracle or central_ctrl:
                 free_motion(plant_cf, plant_chain, work, friction, q, dq, tau, col, a0, Minv)
-                M[:, :] = np.linalg.inv(Minv)
+                invert_spd(Minv, A_work, e_work, col, M)
                 if oracle and sample > 0:
                     oracle_update(jp, M, Minv, a0, a_prev, dq, dq_prev, u, Ts, f_oracle)
                 if central_ctrl:
