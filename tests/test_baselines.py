@@ -155,3 +155,12 @@ def test_paper_variant_of_a_practical_scenario_has_the_printed_gains():
     v = variant(sc, "dftc", "paper", "local")
     assert v.controller["regime"] == "paper"
     assert all(v.controller[k] == CONTROLLER[k][1] for k in PRACTICAL)
+
+
+def test_joint_module_asks_for_the_inputs_its_level_needs():
+    b = build(variant(shipped("paper_config_a"), "computed_torque", "paper", "torque_sensor"))
+    jm = JointModule(b.params[0], b.networks, Ts=1e-4)
+    jm.reset(0.0, 0.0)
+    with pytest.raises(ValueError, match="needs tau_s, u_given at every step"):
+        jm.step(0.0, 0.0, 0.0, 0.0, 0.0, tau_s=1.0)
+    assert jm.step(0.0, 0.0, 0.0, 0.0, 0.0, tau_s=1.0, u_given=2.5) == 2.5   # the centralized command

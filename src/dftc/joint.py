@@ -124,6 +124,10 @@ class JointModule:
         self._arrays = networks.arrays()
         self.state = np.zeros(networks.state_width)
         self._scratch = np.zeros(networks.scratch_width)
+        p = self.params       # which of tau_s, fa_given, u_given the module's level and controller need
+        needs = (p[L.OBS_LEVEL] == L.OBS_TORQUE_SENSOR, p[L.OBS_LEVEL] == L.OBS_ORACLE,
+                 p[L.CTRL_KIND] == L.CTRL_COMPUTED_TORQUE)
+        self._needs = tuple(bool(x) for x in needs) if any(needs) else ()
 
     def reset(self, q0: float, dq0: float) -> None:
         """Zero the weights and integrals; start the observer at the measured state."""
@@ -139,13 +143,11 @@ class JointModule:
         ``tau_s``: the sensed output torque (needed at observer level torque_sensor); ``fa_given``:
         the centralized oracle's estimate (level oracle); ``u_given``: the centralized
         computed-torque command (controller kind computed_torque)."""
-        p = self.params
-        for value, needed, what in ((tau_s, p[L.OBS_LEVEL] == L.OBS_TORQUE_SENSOR, "tau_s: observer level torque_sensor"),
-                                    (fa_given, p[L.OBS_LEVEL] == L.OBS_ORACLE, "fa_given: observer level oracle"),
-                                    (u_given, p[L.CTRL_KIND] == L.CTRL_COMPUTED_TORQUE,
-                                     "u_given: controller computed_torque")):
-            if needed and value is None:
-                raise ValueError(f"{what} needs this input at every step")
+        if self._needs and None in (tau_s if self._needs[0] else 0.0, fa_given if self._needs[1] else 0.0,
+                                    u_given if self._needs[2] else 0.0):
+            raise ValueError("JointModule.step: this module's observer level or controller needs "
+                             + ", ".join(w for w, need in zip(("tau_s", "fa_given", "u_given"), self._needs) if need)
+                             + " at every step")
         return joint_step(self.params, self.state, q, dq, qd, dqd, ddqd, tau_s or 0.0, fa_given or 0.0,
                           u_given or 0.0, *self._arrays, self._scratch, self.Ts)
 

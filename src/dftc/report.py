@@ -70,7 +70,9 @@ def write_report(res, path: str | Path, image_prefix: str = "") -> str:
         for j in res.metrics[n]["joints"]:
             L.append(f"| {n} | {j['joint']} | {j['faulty']} | {j['coupling_rms']:.3g} | {j['fault_estimate_rmse']:.3g} | "
                      f"{j['torque_rms']:.3g} | {j['torque_tv']:.3g} |")
-    L.append("")
+    L += ["", "How much of the error is coupling is measured in docs/EVALUATION.md (`make evaluation`): the same "
+          "modules with a joint torque sensor, where Z_i moves into the sensed torque, estimate the fault on the "
+          "same trajectory, and the error that is left is the part that is not coupling.", ""]
 
     # claim 2
     c2 = all(j["tracking_rmse_pre"] <= TRACKING_BOUND and j["tracking_rmse_post"] <= TRACKING_BOUND
