@@ -57,32 +57,49 @@ def invert_spd(Minv, A, e, col, M):
 
 
 @njit(cache=True)
-def oracle_update(jp, M, Minv, a0, a_prev, dq, dq_prev, u, Ts, f_hat):
-    """One sample of the centralized fault observer; ``a_prev`` is the fault-free acceleration of
-    the last sample with the torque then issued, ``u`` the torque held since."""
-    n = dq.shape[0]
-    res = np.empty(n)
-    for i in range(n):
-        a_now = a0[i]
-        for j in range(n):
-            a_now += Minv[i, j] * u[j]
-        res[i] = (dq[i] - dq_prev[i]) / Ts - 0.5 * (a_prev[i] + a_now)
-    for i in range(n):
-        raw = 0.0
-        for j in range(n):
-            raw += M[i, j] * res[j]
-        f_hat[i] += jp[i, L.OBS_BW] * Ts * (raw - f_hat[i])
+def workspace(n):
+    """The arrays the centralized unit keeps between samples and works in:
+    (a0, col, a_prev, dq_prev, res, Minv, M, A)."""
+    return (np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
+            np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)))
 
 
 @njit(cache=True)
-def computed_torque(jp, M, a0, e, de, ddqd, u_ct):
-    """u = M(q) (v - a0), v_i = ddq_id + KD_i de_i + KP_i e_i: the nominal model cancels C dq + G + F."""
-    n = e.shape[0]
-    for i in range(n):
-        acc = 0.0
-        for j in range(n):
-            acc += M[i, j] * (ddqd[j] + jp[j, L.CT_KD] * de[j] + jp[j, L.CT_KP] * e[j] - a0[j])
-        u_ct[i] = acc
+def before_modules(plant_cf, plant_chain, work, friction, jp, q, dq, u, qd, dqd, ddqd, Ts, first,
+                   oracle, central_ctrl, cw, tau, f_hat, u_ct):
+    """At a sample, before the modules step: the model terms at (q, dq), then the oracle's
+    estimate ``f_hat`` (``u`` is the torque held since the last sample) and/or the computed
+    torque ``u_ct``. ``cw`` is workspace(n)."""
+    a0, col, a_prev, dq_prev, res, Minv, M, A = cw
+    free_motion(plant_cf, plant_chain, work, friction, q, dq, tau, col, a0, Minv)
+    invert_spd(Minv, A, res, col, M)
+    n = q.shape[0]
+    if oracle and not first:
+        accel_with(Minv, a0, u, res)         # fault-free acceleration now, with the torque held
+        for i in range(n):
+            res[i] = (dq[i] - dq_prev[i]) / Ts - 0.5 * (a_prev[i] + res[i])
+        for i in range(n):
+            raw = 0.0
+            for j in range(n):
+                raw += M[i, j] * res[j]
+            f_hat[i] += jp[i, L.OBS_BW] * Ts * (raw - f_hat[i])
+    if central_ctrl:    # u = M(q) (v - a0), v_i = ddq_id + KD_i de_i + KP_i e_i: cancels C dq + G + F
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += M[i, j] * (ddqd[j] + jp[j, L.CT_KD] * (dqd[j] - dq[j]) + jp[j, L.CT_KP] * (qd[j] - q[j])
+                                  - a0[j])
+            u_ct[i] = acc
+
+
+@njit(cache=True)
+def after_modules(cw, u, dq):
+    """After the modules step: the fault-free acceleration with the torque they issued, and dq,
+    for the oracle's next sample."""
+    a0, col, a_prev, dq_prev, res, Minv, M, A = cw
+    accel_with(Minv, a0, u, a_prev)
+    for i in range(dq.shape[0]):
+        dq_prev[i] = dq[i]
 
 
 @njit(cache=True)

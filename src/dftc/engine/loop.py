@@ -21,7 +21,7 @@ from ..faults import add_fault_torques
 from ..joint import joint_step
 from ..robot.plant import accelerations
 from ..trajectory import reference
-from .central import accel_with, computed_torque, free_motion, invert_spd, oracle_update
+from . import central
 
 # row of each recorded signal in the record array (same order as trace.SIGNALS)
 R_Q, R_QD, R_DQ, R_U, R_FA, R_FAHAT, R_Z, R_X1, R_X2, R_DELTA, R_GHAT, R_E2, R_SP, R_SV = range(14)
@@ -92,16 +92,7 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
     u_ct = np.zeros(n)
     dqd_now = np.zeros(n)
     ddqd_now = np.zeros(n)
-    e_now = np.zeros(n)
-    de_now = np.zeros(n)
-    a0 = np.zeros(n)
-    col = np.zeros(n)
-    a_prev = np.zeros(n)
-    dq_prev = np.zeros(n)
-    Minv = np.zeros((n, n))
-    M = np.zeros((n, n))
-    A_work = np.zeros((n, n))
-    e_work = np.zeros(n)
+    cw = central.workspace(n)
     n_rec = 0
     sample = 0
     for k in range(n_steps):
@@ -114,23 +105,14 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
                 sensed_torques(plant_cf, plant_chain, work, friction, faults, k - 1, t, q, dq, u, tau, armature,
                                ddq_s, tau_s)
             if oracle or central_ctrl:
-                free_motion(plant_cf, plant_chain, work, friction, q, dq, tau, col, a0, Minv)
-                invert_spd(Minv, A_work, e_work, col, M)
-                if oracle and sample > 0:
-                    oracle_update(jp, M, Minv, a0, a_prev, dq, dq_prev, u, Ts, f_oracle)
-                if central_ctrl:
-                    for i in range(n):
-                        e_now[i] = qd_now[i] - q[i]
-                        de_now[i] = dqd_now[i] - dq[i]
-                    computed_torque(jp, M, a0, e_now, de_now, ddqd_now, u_ct)
+                central.before_modules(plant_cf, plant_chain, work, friction, jp, q, dq, u, qd_now, dqd_now,
+                                       ddqd_now, Ts, sample == 0, oracle, central_ctrl, cw, tau, f_oracle, u_ct)
             for i in range(n):                     # each joint module, on its own signals
                 u[i] = joint_step(jp[i], js[i], q[i], dq[i], qd_now[i], dqd_now[i], ddqd_now[i],
                                   tau_s[i], f_oracle[i], u_ct[i],
                                   fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis, scratch, Ts)
             if oracle:
-                accel_with(Minv, a0, u, a_prev)
-                for i in range(n):
-                    dq_prev[i] = dq[i]
+                central.after_modules(cw, u, dq)
             record = sample % rec_every == 0 and n_rec < rec_t.shape[0]
             sample += 1
         # RK4 with the torque held over the step; stage 1 is also what a recorded sample needs

@@ -327,6 +327,44 @@ def _rodrigues(a0, a1, a2, angle):
             t * a0 * a2 - s * a1, t * a1 * a2 + s * a0, c + t * a2 * a2)
 
 
+# Scalar 3 x 3 algebra for the unrolled ABA below: matrices are 9 numbers row by row, and each
+# sum is taken in the same order everywhere (bit-identical to writing it out).
+@njit(cache=True, fastmath=False, inline="always")
+def _mat3_mul(a, b):
+    """A B for 9-tuples."""
+    return (a[0] * b[0] + a[1] * b[3] + a[2] * b[6], a[0] * b[1] + a[1] * b[4] + a[2] * b[7],
+            a[0] * b[2] + a[1] * b[5] + a[2] * b[8],
+            a[3] * b[0] + a[4] * b[3] + a[5] * b[6], a[3] * b[1] + a[4] * b[4] + a[5] * b[7],
+            a[3] * b[2] + a[4] * b[5] + a[5] * b[8],
+            a[6] * b[0] + a[7] * b[3] + a[8] * b[6], a[6] * b[1] + a[7] * b[4] + a[8] * b[7],
+            a[6] * b[2] + a[7] * b[5] + a[8] * b[8])
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _mat3_vec(a, x0, x1, x2):
+    """A x for a 9-tuple A."""
+    return (a[0] * x0 + a[1] * x1 + a[2] * x2, a[3] * x0 + a[4] * x1 + a[5] * x2,
+            a[6] * x0 + a[7] * x1 + a[8] * x2)
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _cross(a0, a1, a2, b0, b1, b2):
+    """a x b."""
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _artic_apply(A00, A01, A02, A11, A12, A22, B00, B01, B02, B10, B11, B12, B20, B21, B22,
+                 C00, C01, C02, C11, C12, C22, x0, x1, x2, x3, x4, x5):
+    """[[A, B], [B^T, C]] x for the articulated inertia (A, C symmetric)."""
+    return ((A00 * x0 + A01 * x1 + A02 * x2) + (B00 * x3 + B01 * x4 + B02 * x5),
+            (A01 * x0 + A11 * x1 + A12 * x2) + (B10 * x3 + B11 * x4 + B12 * x5),
+            (A02 * x0 + A12 * x1 + A22 * x2) + (B20 * x3 + B21 * x4 + B22 * x5),
+            (B00 * x0 + B10 * x1 + B20 * x2) + (C00 * x3 + C01 * x4 + C02 * x5),
+            (B01 * x0 + B11 * x1 + B21 * x2) + (C01 * x3 + C11 * x4 + C12 * x5),
+            (B02 * x0 + B12 * x1 + B22 * x2) + (C02 * x3 + C12 * x4 + C22 * x5))
+
+
 @njit(cache=True, fastmath=False)
 def forward_kinematics(R0, p0, axis, q, Rw_out, pw_out):
     """World rotation Rw_out[i] (n,3,3) and origin pw_out[i] (n,3) of every link frame."""
@@ -642,16 +680,8 @@ def forward_dynamics(R0, p0, axis, mass, com, inertia, gravity, armature, q, dq,
     """
     n = q.shape[0]
     _, _, o_s, o_ib, _, o_c, o_p, o_u, _, _, o_d, o_x, _ = _offsets(n)
-    # -- pass 1, outward.  Parent frame (r, p) and parent velocity [w; v].
-    r00 = 1.0
-    r01 = 0.0
-    r02 = 0.0
-    r10 = 0.0
-    r11 = 1.0
-    r12 = 0.0
-    r20 = 0.0
-    r21 = 0.0
-    r22 = 1.0
+    # -- pass 1, outward.  Parent frame (R, p) and parent velocity [w; v].
+    R = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     px = 0.0
     py = 0.0
     pz = 0.0
@@ -663,54 +693,21 @@ def forward_dynamics(R0, p0, axis, mass, com, inertia, gravity, armature, q, dq,
     v2 = 0.0
     for i in range(n):
         # joint frame A = R_parent R0_i at P = p_parent + R_parent p0_i
-        b00 = R0[i, 0, 0]
-        b01 = R0[i, 0, 1]
-        b02 = R0[i, 0, 2]
-        b10 = R0[i, 1, 0]
-        b11 = R0[i, 1, 1]
-        b12 = R0[i, 1, 2]
-        b20 = R0[i, 2, 0]
-        b21 = R0[i, 2, 1]
-        b22 = R0[i, 2, 2]
-        a00 = r00 * b00 + r01 * b10 + r02 * b20
-        a01 = r00 * b01 + r01 * b11 + r02 * b21
-        a02 = r00 * b02 + r01 * b12 + r02 * b22
-        a10 = r10 * b00 + r11 * b10 + r12 * b20
-        a11 = r10 * b01 + r11 * b11 + r12 * b21
-        a12 = r10 * b02 + r11 * b12 + r12 * b22
-        a20 = r20 * b00 + r21 * b10 + r22 * b20
-        a21 = r20 * b01 + r21 * b11 + r22 * b21
-        a22 = r20 * b02 + r21 * b12 + r22 * b22
-        e0 = p0[i, 0]
-        e1 = p0[i, 1]
-        e2 = p0[i, 2]
-        qx = px + (r00 * e0 + r01 * e1 + r02 * e2)
-        qy = py + (r10 * e0 + r11 * e1 + r12 * e2)
-        qz = pz + (r20 * e0 + r21 * e1 + r22 * e2)
-        px = qx
-        py = qy
-        pz = qz
+        A = _mat3_mul(R, (R0[i, 0, 0], R0[i, 0, 1], R0[i, 0, 2], R0[i, 1, 0], R0[i, 1, 1], R0[i, 1, 2],
+                          R0[i, 2, 0], R0[i, 2, 1], R0[i, 2, 2]))
+        e0, e1, e2 = _mat3_vec(R, p0[i, 0], p0[i, 1], p0[i, 2])
+        px += e0
+        py += e1
+        pz += e2
         # joint rotation E = Rot(axis, q_i) (Rodrigues), link frame R = A E
         x0 = axis[i, 0]
         x1 = axis[i, 1]
         x2 = axis[i, 2]
-        E00, E01, E02, E10, E11, E12, E20, E21, E22 = _rodrigues(x0, x1, x2, q[i])
-        r00 = a00 * E00 + a01 * E10 + a02 * E20
-        r01 = a00 * E01 + a01 * E11 + a02 * E21
-        r02 = a00 * E02 + a01 * E12 + a02 * E22
-        r10 = a10 * E00 + a11 * E10 + a12 * E20
-        r11 = a10 * E01 + a11 * E11 + a12 * E21
-        r12 = a10 * E02 + a11 * E12 + a12 * E22
-        r20 = a20 * E00 + a21 * E10 + a22 * E20
-        r21 = a20 * E01 + a21 * E11 + a22 * E21
-        r22 = a20 * E02 + a21 * E12 + a22 * E22
+        R = _mat3_mul(A, _rodrigues(x0, x1, x2, q[i]))
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
         # motion subspace S = [z; p x z], z the joint axis in the base frame
-        z0 = r00 * x0 + r01 * x1 + r02 * x2
-        z1 = r10 * x0 + r11 * x1 + r12 * x2
-        z2 = r20 * x0 + r21 * x1 + r22 * x2
-        s0 = py * z2 - pz * z1
-        s1 = pz * z0 - px * z2
-        s2 = px * z1 - py * z0
+        z0, z1, z2 = _mat3_vec(R, x0, x1, x2)
+        s0, s1, s2 = _cross(px, py, pz, z0, z1, z2)
         k = o_s + 6 * i
         work[k] = z0
         work[k + 1] = z1
@@ -720,27 +717,17 @@ def forward_dynamics(R0, p0, axis, mass, com, inertia, gravity, armature, q, dq,
         work[k + 5] = s2
         # body inertia about the base origin: m, h = m c, Ibar = R Ic R^T + m (|c|^2 1 - c c^T)
         m = mass[i]
-        k0 = com[i, 0]
-        k1 = com[i, 1]
-        k2 = com[i, 2]
-        c0 = px + (r00 * k0 + r01 * k1 + r02 * k2)
-        c1 = py + (r10 * k0 + r11 * k1 + r12 * k2)
-        c2 = pz + (r20 * k0 + r21 * k1 + r22 * k2)
+        c0, c1, c2 = _mat3_vec(R, com[i, 0], com[i, 1], com[i, 2])
+        c0 += px
+        c1 += py
+        c2 += pz
         J00 = inertia[i, 0, 0]
         J01 = inertia[i, 0, 1]
         J02 = inertia[i, 0, 2]
         J11 = inertia[i, 1, 1]
         J12 = inertia[i, 1, 2]
         J22 = inertia[i, 2, 2]
-        T00 = r00 * J00 + r01 * J01 + r02 * J02
-        T01 = r00 * J01 + r01 * J11 + r02 * J12
-        T02 = r00 * J02 + r01 * J12 + r02 * J22
-        T10 = r10 * J00 + r11 * J01 + r12 * J02
-        T11 = r10 * J01 + r11 * J11 + r12 * J12
-        T12 = r10 * J02 + r11 * J12 + r12 * J22
-        T20 = r20 * J00 + r21 * J01 + r22 * J02
-        T21 = r20 * J01 + r21 * J11 + r22 * J12
-        T22 = r20 * J02 + r21 * J12 + r22 * J22
+        T00, T01, T02, T10, T11, T12, T20, T21, T22 = _mat3_mul(R, (J00, J01, J02, J01, J11, J12, J02, J12, J22))
         h0 = m * c0
         h1 = m * c1
         h2 = m * c2
@@ -770,12 +757,12 @@ def forward_dynamics(R0, p0, axis, mass, com, inertia, gravity, armature, q, dq,
         j4 = s1 * qd
         j5 = s2 * qd
         k = o_c + 6 * i
-        work[k] = w1 * j2 - w2 * j1
-        work[k + 1] = w2 * j0 - w0 * j2
-        work[k + 2] = w0 * j1 - w1 * j0
-        work[k + 3] = (w1 * j5 - w2 * j4) + (v1 * j2 - v2 * j1)
-        work[k + 4] = (w2 * j3 - w0 * j5) + (v2 * j0 - v0 * j2)
-        work[k + 5] = (w0 * j4 - w1 * j3) + (v0 * j1 - v1 * j0)
+        work[k], work[k + 1], work[k + 2] = _cross(w0, w1, w2, j0, j1, j2)
+        t0, t1, t2 = _cross(w0, w1, w2, j3, j4, j5)
+        u0, u1, u2 = _cross(v0, v1, v2, j0, j1, j2)
+        work[k + 3] = t0 + u0
+        work[k + 4] = t1 + u1
+        work[k + 5] = t2 + u2
         w0 += j0
         w1 += j1
         w2 += j2
@@ -783,19 +770,22 @@ def forward_dynamics(R0, p0, axis, mass, com, inertia, gravity, armature, q, dq,
         v1 += j4
         v2 += j5
         # bias force p = v x* (I v), I v = [n; l]
-        n0 = (I00 * w0 + I01 * w1 + I02 * w2) + (h1 * v2 - h2 * v1)
-        n1 = (I01 * w0 + I11 * w1 + I12 * w2) + (h2 * v0 - h0 * v2)
-        n2 = (I02 * w0 + I12 * w1 + I22 * w2) + (h0 * v1 - h1 * v0)
-        l0 = m * v0 - (h1 * w2 - h2 * w1)
-        l1 = m * v1 - (h2 * w0 - h0 * w2)
-        l2 = m * v2 - (h0 * w1 - h1 * w0)
+        n0, n1, n2 = _mat3_vec((I00, I01, I02, I01, I11, I12, I02, I12, I22), w0, w1, w2)
+        t0, t1, t2 = _cross(h0, h1, h2, v0, v1, v2)
+        n0 += t0
+        n1 += t1
+        n2 += t2
+        t0, t1, t2 = _cross(h0, h1, h2, w0, w1, w2)
+        l0 = m * v0 - t0
+        l1 = m * v1 - t1
+        l2 = m * v2 - t2
         k = o_p + 6 * i
-        work[k] = (w1 * n2 - w2 * n1) + (v1 * l2 - v2 * l1)
-        work[k + 1] = (w2 * n0 - w0 * n2) + (v2 * l0 - v0 * l2)
-        work[k + 2] = (w0 * n1 - w1 * n0) + (v0 * l1 - v1 * l0)
-        work[k + 3] = w1 * l2 - w2 * l1
-        work[k + 4] = w2 * l0 - w0 * l2
-        work[k + 5] = w0 * l1 - w1 * l0
+        t0, t1, t2 = _cross(w0, w1, w2, n0, n1, n2)
+        u0, u1, u2 = _cross(v0, v1, v2, l0, l1, l2)
+        work[k] = t0 + u0
+        work[k + 1] = t1 + u1
+        work[k + 2] = t2 + u2
+        work[k + 3], work[k + 4], work[k + 5] = _cross(w0, w1, w2, l0, l1, l2)
     # -- pass 2, inward.  The articulated inertia [[A, B], [B^T, C]] (A, C symmetric) and bias
     # force P of link i; on entry they hold the child's contribution I^a, p^a (zero for the tip).
     A00 = 0.0
@@ -862,12 +852,8 @@ def forward_dynamics(R0, p0, axis, mass, com, inertia, gravity, armature, q, dq,
         s1 = work[k + 4]
         s2 = work[k + 5]
         # U = I^A S, D = S^T U + armature, u = tau - S^T p^A
-        U0 = (A00 * z0 + A01 * z1 + A02 * z2) + (B00 * s0 + B01 * s1 + B02 * s2)
-        U1 = (A01 * z0 + A11 * z1 + A12 * z2) + (B10 * s0 + B11 * s1 + B12 * s2)
-        U2 = (A02 * z0 + A12 * z1 + A22 * z2) + (B20 * s0 + B21 * s1 + B22 * s2)
-        U3 = (B00 * z0 + B10 * z1 + B20 * z2) + (C00 * s0 + C01 * s1 + C02 * s2)
-        U4 = (B01 * z0 + B11 * z1 + B21 * z2) + (C01 * s0 + C11 * s1 + C12 * s2)
-        U5 = (B02 * z0 + B12 * z1 + B22 * z2) + (C02 * s0 + C12 * s1 + C22 * s2)
+        U0, U1, U2, U3, U4, U5 = _artic_apply(A00, A01, A02, A11, A12, A22, B00, B01, B02, B10, B11, B12,
+                                              B20, B21, B22, C00, C01, C02, C11, C12, C22, z0, z1, z2, s0, s1, s2)
         D = (z0 * U0 + z1 * U1 + z2 * U2) + (s0 * U3 + s1 * U4 + s2 * U5) + armature[i]
         if not D > 0.0:
             raise ValueError("articulated inertia is not positive definite")
@@ -919,12 +905,14 @@ def forward_dynamics(R0, p0, axis, mass, com, inertia, gravity, armature, q, dq,
             e4 = work[k + 4]
             e5 = work[k + 5]
             ud = ui * iD
-            P0 += (A00 * e0 + A01 * e1 + A02 * e2) + (B00 * e3 + B01 * e4 + B02 * e5) + U0 * ud
-            P1 += (A01 * e0 + A11 * e1 + A12 * e2) + (B10 * e3 + B11 * e4 + B12 * e5) + U1 * ud
-            P2 += (A02 * e0 + A12 * e1 + A22 * e2) + (B20 * e3 + B21 * e4 + B22 * e5) + U2 * ud
-            P3 += (B00 * e0 + B10 * e1 + B20 * e2) + (C00 * e3 + C01 * e4 + C02 * e5) + U3 * ud
-            P4 += (B01 * e0 + B11 * e1 + B21 * e2) + (C01 * e3 + C11 * e4 + C12 * e5) + U4 * ud
-            P5 += (B02 * e0 + B12 * e1 + B22 * e2) + (C02 * e3 + C12 * e4 + C22 * e5) + U5 * ud
+            g0, g1, g2, g3, g4, g5 = _artic_apply(A00, A01, A02, A11, A12, A22, B00, B01, B02, B10, B11, B12,
+                                                  B20, B21, B22, C00, C01, C02, C11, C12, C22, e0, e1, e2, e3, e4, e5)
+            P0 += g0 + U0 * ud
+            P1 += g1 + U1 * ud
+            P2 += g2 + U2 * ud
+            P3 += g3 + U3 * ud
+            P4 += g4 + U4 * ud
+            P5 += g5 + U5 * ud
     # -- pass 3, outward, from the base acceleration -gravity
     a0 = 0.0
     a1 = 0.0
