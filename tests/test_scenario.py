@@ -250,9 +250,12 @@ def test_defaults_are_not_shared_between_scenarios():
     raw = raw_a()
     del raw["controller"]
     first = from_dict(copy.deepcopy(raw))
-    first.controller["g_band"].append(99.0)
+    with pytest.raises(TypeError, match="replace"):
+        first.controller["g_band"].append(99.0)
+    band = copy.deepcopy(first.controller["g_band"])   # a plain copy may change ...
+    band.append(99.0)
     second = from_dict(copy.deepcopy(raw))
-    assert second.controller["g_band"] == [0.2, 5.0]
+    assert second.controller["g_band"] == [0.2, 5.0] and first.controller["g_band"] == [0.2, 5.0]
 
 
 # ----------------------------------------------------------------------------- files
@@ -302,7 +305,7 @@ def test_load_valid_file_reports_its_source(tmp_path, config_a):
 
 def _fields(sc: Scenario) -> dict:
     """Every field except where it came from; programs by their text."""
-    out = {f.name: getattr(sc, f.name) for f in dataclasses.fields(sc) if f.name not in ("source", "programs")}
+    out = {f.name: getattr(sc, f.name) for f in dataclasses.fields(sc) if f.name not in ("source", "programs", "given")}
     out["programs"] = [p.text for p in sc.programs]
     return out
 

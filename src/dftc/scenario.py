@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -16,6 +17,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from . import expr
+from .frozen import FrozenList, freeze, thaw
 
 ROBOT_MODELS = {"config_a": 2, "config_a_chain": 2, "config_b": 4}
 OBSERVER_LEVELS = ("local", "torque_sensor", "oracle")
@@ -265,9 +267,16 @@ TOP = {"name", "description", "robot", "trajectory", "faults", "simulation", "ob
        "baselines", "fdi"}
 
 
-@dataclass
+_UNSET = object()
+
+
+@dataclass(frozen=True)
 class Scenario:
-    """A validated scenario: plain data, every field filled."""
+    """A validated scenario: read-only data, every field filled.
+
+    Its tables cannot be changed in place (frozen.py); ``replace`` returns a changed copy,
+    validated again, so whatever runs is what the object says.
+    """
 
     name: str
     description: str
@@ -284,6 +293,13 @@ class Scenario:
     robot_spec: dict = field(default_factory=dict)   # the validated [robot] table (without joints)
     baselines: dict = field(default_factory=lambda: _table("baselines", {}, BASELINES))
     fdi: dict = field(default_factory=lambda: _table("fdi", {}, FDI))
+    given: dict = field(default_factory=dict, repr=False, compare=False)   # the table as written
+
+    def __post_init__(self):
+        for name in ("joints", "trajectory", "faults", "simulation", "observer", "controller", "networks",
+                     "robot_spec", "baselines", "fdi", "given"):
+            object.__setattr__(self, name, freeze(getattr(self, name)))
+        object.__setattr__(self, "programs", FrozenList(self.programs))
 
     @property
     def n_joints(self) -> int:
@@ -293,24 +309,43 @@ class Scenario:
     def friction(self) -> list[dict]:
         return [j["friction"] for j in self.joints]
 
+    def replace(self, changes: str | dict, value=_UNSET) -> "Scenario":
+        """A copy with some fields changed, validated again like a file.
+
+        ``sc.replace("controller.rho2", 5.0)`` or ``sc.replace({"controller.rho2": 5.0, "name": "b"})``;
+        a path is dotted table keys with ``[k]`` for the k-th entry of an array of tables
+        (``"faults[0].onset"``, ``"robot.joints[1].friction.viscous"``). The change applies to the
+        scenario as written, so defaults and presets (``controller.regime``) fill in again.
+        """
+        if isinstance(changes, str):
+            if value is _UNSET:
+                raise TypeError("replace(path, value): the value is missing")
+            changes = {changes: value}
+        elif value is not _UNSET or not isinstance(changes, dict):
+            raise TypeError("replace takes (path, value) or one dict {path: value}")
+        raw = thaw(self.given) if self.given else self.to_dict()
+        filled = self.to_dict()
+        for path, v in changes.items():
+            _set_path(raw, filled, path, thaw(v))
+        return from_dict(raw, self.source)
+
     def with_simulation(self, **changes) -> "Scenario":
         """A copy with some [simulation] fields changed (validated again)."""
-        raw = self.to_dict()
-        raw["simulation"].update(changes)
-        return from_dict(raw, self.source)
+        return self.replace({f"simulation.{k}": v for k, v in changes.items()})
 
     def _robot_table(self) -> dict:
         """The [robot] table as a scenario file writes it."""
-        table = copy.deepcopy(self.robot_spec)
+        table = thaw(self.robot_spec)
         if "modules" not in table:          # modules carry their own joint properties
-            table["joints"] = copy.deepcopy(self.joints)
+            table["joints"] = thaw(self.joints)
         if table.get("tip_link", 0) is None:
             del table["tip_link"]
         return table
 
     def to_dict(self) -> dict:
+        """Every field, defaults filled, as plain (mutable) dicts and lists."""
         sim = {k: v for k, v in self.simulation.items() if v is not None}
-        raw = copy.deepcopy({
+        raw = thaw({
             "name": self.name, "description": self.description,
             "robot": self._robot_table(),
             "trajectory": self.trajectory, "faults": self.faults, "simulation": sim,
@@ -320,6 +355,55 @@ class Scenario:
         if not self.description:  # optional; from_dict fills "" but rejects it when given
             del raw["description"]
         return raw
+
+
+_STEP = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
+
+
+def _path_steps(path: str) -> list:
+    """``"faults[0].onset"`` -> ["faults", 0, "onset"]; a ``.k`` step of digits is an index too."""
+    if not isinstance(path, str) or not path:
+        raise ScenarioError(f"replace: a path is a string such as 'controller.rho2', got {path!r}")
+    steps: list = []
+    for part in path.split("."):
+        if part.isdigit():
+            steps.append(int(part))
+            continue
+        m = _STEP.match(part)
+        if not m:
+            raise ScenarioError(f"replace: {path!r} is not a field path (keys joined by '.', [k] for an entry)")
+        steps.append(m.group(1))
+        steps += [int(k) for k in re.findall(r"\[(\d+)\]", m.group(2))]
+    return steps
+
+
+def _set_path(raw, filled, path: str, value) -> None:
+    """Set ``path`` in ``raw`` (the scenario as written); a table or entry the file left out
+    is taken from ``filled`` (the same scenario with defaults) before descending into it."""
+    steps = _path_steps(path)
+    node, full = raw, filled
+    for depth, key in enumerate(steps):
+        where = path if depth == len(steps) - 1 else ".".join(map(str, steps[:depth + 1]))
+        last = depth == len(steps) - 1
+        if isinstance(key, int):
+            if not isinstance(node, list) or key >= len(node):
+                size = len(node) if isinstance(node, list) else 0
+                raise ScenarioError(f"replace: {where}: no entry {key} (the array has {size})")
+        elif not isinstance(node, dict):
+            raise ScenarioError(f"replace: {where}: {'.'.join(map(str, steps[:depth]))} is not a table")
+        if last:
+            node[key] = value
+            return
+        sub_full = _get(full, key)
+        if isinstance(key, str) and key not in node:
+            node[key] = thaw(sub_full) if isinstance(sub_full, (dict, list)) else {}
+        node, full = node[key], sub_full
+
+
+def _get(node, key):
+    if isinstance(key, int):
+        return node[key] if isinstance(node, list) and key < len(node) else None
+    return node.get(key) if isinstance(node, dict) else None
 
 
 def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
@@ -391,7 +475,7 @@ def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
     baselines = _table("baselines", raw.get("baselines", {}), BASELINES)
     fdi = _table("fdi", raw.get("fdi", {}), FDI)
     return Scenario(name, description, label, joints, trajectory, faults, simulation,
-                    observer, controller, networks, source, programs, robot_spec, baselines, fdi)
+                    observer, controller, networks, source, programs, robot_spec, baselines, fdi, given=raw)
 
 
 def _robot(data, source: str) -> tuple[str, dict, list[dict]]:
