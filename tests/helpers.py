@@ -43,3 +43,10 @@ def run_main(argv, capsys):
         code = exc.code
     out, err = capsys.readouterr()
     return code, out, err
+
+
+def shortened(sc, duration, onset=None):
+    """``sc`` cut to ``duration`` s, its faults acting from ``onset`` instead (or removed if None):
+    a scenario refuses a fault that would start after its end."""
+    faults = [] if onset is None else [{**f, "onset": onset} for f in sc.to_dict()["faults"]]
+    return sc.replace({"simulation.duration": duration, "faults": faults})

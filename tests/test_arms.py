@@ -12,7 +12,7 @@ from dftc.robot.closed_form import config_a_chain
 from dftc.robot.modules import AssemblyError, JointSpec, LinkSpec, assemble
 from dftc.robot.plant import accelerations
 
-from helpers import to_toml
+from helpers import shortened, to_toml
 
 CHAIN_SCENARIOS = [n for n in scenario.SHIPPED if n != "paper_config_a"]
 
@@ -132,7 +132,7 @@ def test_rotor_inertia_through_the_gear_is_armature():
 def test_urdf_arm_takes_the_urdf_effort_limits_and_the_module_caps_its_torque():
     sc = scenario.shipped("ur5_arm")
     assert [j["torque_limit"] for j in sc.joints] == [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]
-    d = scenario.shipped("modular_3dof").with_simulation(duration=0.3).to_dict()
+    d = shortened(scenario.shipped("modular_3dof"), 0.3, onset=0.1).to_dict()
     d["robot"]["modules"][4]["torque_limit"] = 2.0    # modules 0, 2, 4 are the joint modules
     tr = sim.simulate(scenario.from_dict(d))
     assert np.max(np.abs(tr.u[:, 2])) == 2.0          # saturated, and never beyond

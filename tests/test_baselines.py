@@ -9,7 +9,7 @@ from dftc.joint import JointModule
 from dftc.regimes import PRACTICAL, variant
 from dftc.robot.chain import gravity_vector, mass_matrix, workspace_size
 from dftc.robot.friction import friction_eq63
-from dftc.scenario import from_dict, shipped
+from dftc.scenario import CONTROLLER, from_dict, shipped
 from dftc.sim import build, simulate
 
 
@@ -107,6 +107,26 @@ def test_practical_preset_fills_only_what_the_table_does_not_write():
     assert v.controller["compensate"] is False and v.observer["level"] == "oracle"
     assert all(v.controller[k] == x for k, x in PRACTICAL.items())
     assert from_dict(v.to_dict()).controller == v.controller      # round trip
+
+
+def test_variants_keep_the_gains_a_practical_file_writes():
+    """A practical-regime file that sets rho2, mu, boundary_layer and eta_p keeps them in its own
+    regime's variants; its paper-regime variants take the printed values of those keys."""
+    raw = shipped("paper_config_a").to_dict()
+    own = {"rho2": 9.0, "mu": 40.0, "boundary_layer": 0.02, "eta_p": 3.0}
+    raw["controller"] = {"regime": "practical", **own, "k2": 150.0}
+    sc = from_dict(raw)
+    for controller in ("dftc", "dftc_nocomp"):
+        for observer in ("local", "torque_sensor", "oracle"):
+            for faults in (True, False):
+                v = variant(sc, controller, "practical", observer, faults)
+                assert {k: v.controller[k] for k in own} == own, (controller, observer)
+                assert v.controller["k2"] == 150.0 and v.controller["compensate"] is (controller == "dftc")
+                p = variant(sc, controller, "paper", observer, faults)
+                assert {k: p.controller[k] for k in own} == {k: CONTROLLER[k][1] for k in own}
+                assert p.controller["k2"] == 150.0 and p.controller["regime"] == "paper"
+    pid = variant(sc, "pid", "paper", "local")
+    assert pid.controller["kind"] == "pid" and {k: pid.controller[k] for k in own} == own
 
 
 def test_bad_controller_kind_is_a_one_line_error():

@@ -6,7 +6,7 @@ from dftc import scenario, sim
 from dftc.batch import BatchError, simulate_many
 from dftc.cli import main
 
-from helpers import to_toml
+from helpers import shortened, to_toml
 
 
 def _variant(base, k, **sim_overrides):
@@ -20,7 +20,7 @@ def _variant(base, k, **sim_overrides):
 
 @pytest.mark.parametrize("name", ["paper_config_a", "paper_config_b"])
 def test_batch_is_bit_identical_to_single_runs(name):
-    base = scenario.shipped(name).with_simulation(duration=0.2)
+    base = shortened(scenario.shipped(name), 0.2, onset=0.1)
     scs = [_variant(base, k) for k in range(3)]
     d = scs[2].to_dict()
     d["faults"] = []                       # a run with no fault in the same batch
@@ -39,7 +39,7 @@ def test_batch_is_bit_identical_to_single_runs(name):
 
 
 def test_batch_keeps_a_diverging_run_apart():
-    base = scenario.shipped("paper_config_a").with_simulation(duration=0.3)
+    base = shortened(scenario.shipped("paper_config_a"), 0.3, onset=0.1)
     bad = base.to_dict()
     bad["name"] = "diverges"
     bad["faults"][0].update(onset=0.1, expression="1e9")
@@ -53,17 +53,17 @@ def test_batch_keeps_a_diverging_run_apart():
 
 
 def test_incompatible_batches_are_refused_naming_the_field():
-    a = scenario.shipped("paper_config_a").with_simulation(duration=0.1)
+    a = shortened(scenario.shipped("paper_config_a"), 0.1)
     with pytest.raises(BatchError, match=r"scenarios\[1\].simulation.dt"):
         simulate_many([a, a.with_simulation(dt=5e-5, control_period=1e-4)])
     with pytest.raises(BatchError, match=r"scenarios\[1\].robot: one batch runs one arm"):
-        simulate_many([a, scenario.shipped("paper_config_b").with_simulation(duration=0.1)])
+        simulate_many([a, shortened(scenario.shipped("paper_config_b"), 0.1)])
     with pytest.raises(BatchError, match="at least one"):
         simulate_many([])
 
 
 def test_cli_runs_several_files_as_a_batch(tmp_path, capsys):
-    base = scenario.shipped("paper_config_a").with_simulation(duration=0.05)
+    base = shortened(scenario.shipped("paper_config_a"), 0.1, onset=0.02)
     files = []
     for k in range(2):
         d = _variant(base, k).to_dict()
@@ -83,7 +83,7 @@ def test_cli_runs_several_files_as_a_batch(tmp_path, capsys):
 
 
 def test_recording_is_bounded_by_default():
-    d = scenario.shipped("paper_config_a").with_simulation(duration=1.0).to_dict()
+    d = shortened(scenario.shipped("paper_config_a"), 1.0).to_dict()
     del d["simulation"]["record_every"]
     d["simulation"]["max_samples"] = 1000
     tr = sim.simulate(scenario.from_dict(d))

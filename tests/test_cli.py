@@ -13,7 +13,7 @@ import pytest
 
 from dftc import cli
 
-from helpers import run_main, to_toml
+from helpers import run_main, shortened, to_toml
 from dftc.scenario import load, shipped
 
 JOINT_KEYS = {"joint", "faulty", "fault_onset", "tracking_rmse_pre", "tracking_rmse_post",
@@ -248,6 +248,7 @@ def _gut_controller(raw):
     raw["controller"].update(k1=0.0, k2=0.0, rho1=1e-9, rho2=0.0, mu=0.0, eta_f=0.0, eta_g=0.0, eta_p=0.0,
                              compensate=False, nominal_model=False)
     raw["simulation"].update(divergence_limit=2.0, duration=3.0)
+    raw["faults"] = []
 
 
 def _huge_fault(raw):
@@ -288,7 +289,7 @@ def test_run_diverges(mutate, tmp_path, capsys):
 
 def test_run_four_joints(tmp_path, capsys):
     """Config B, shortened: one trace column per joint."""
-    sc = shipped("paper_config_b").with_simulation(duration=0.05)
+    sc = shortened(shipped("paper_config_b"), 0.05, onset=0.02)
     raw = sc.to_dict()
     p = write_scenario(tmp_path / "b.toml", raw)
     assert load(p).n_joints == 4

@@ -4,6 +4,8 @@ import numpy as np
 from dftc import configurations, scenario, sim
 from dftc.metrics import run_metrics
 
+from helpers import shortened
+
 
 def test_every_listed_arm_ships_with_the_paper_parameters_and_a_middle_fault():
     paper = scenario.shipped("paper_config_a")
@@ -18,10 +20,7 @@ def test_every_listed_arm_ships_with_the_paper_parameters_and_a_middle_fault():
 
 
 def test_report_rows_carry_the_runs_numbers():
-    sc = scenario.shipped("ur5_arm").with_simulation(duration=2.5)
-    d = sc.to_dict()
-    d["faults"][0]["onset"] = 0.6
-    sc = scenario.from_dict(d)
+    sc = shortened(scenario.shipped("ur5_arm"), 2.5, onset=0.6)
     tr = sim.simulate(sc)
     m = run_metrics(tr)
     sat = configurations.saturation(sc, tr)

@@ -5,13 +5,15 @@ import pytest
 
 from dftc import scenario, sim
 from dftc.batch import simulate_many
+
+from helpers import shortened
 from dftc.scenario import ScenarioError
 
 ONSET = 0.1
 
 
 def _run(faults, duration=0.3):
-    d = scenario.shipped("paper_config_a").with_simulation(duration=duration).to_dict()
+    d = shortened(scenario.shipped("paper_config_a"), duration).to_dict()
     d["faults"] = [{"onset": ONSET, **f} for f in faults]
     return sim.simulate(scenario.from_dict(d))
 
@@ -80,7 +82,7 @@ def test_faults_on_different_joints_at_once():
 
 
 def test_a_batch_keeps_each_runs_stuck_actuator():
-    base = scenario.shipped("paper_config_a").with_simulation(duration=0.25).to_dict()
+    base = shortened(scenario.shipped("paper_config_a"), 0.25).to_dict()
     scs = []
     for i, onset in enumerate((0.05, 0.12, 0.2)):
         d = {**base, "name": f"stuck_{i}", "faults": [{"joint": 1 + i % 2, "onset": onset, "kind": "stuck"},

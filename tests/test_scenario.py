@@ -176,7 +176,7 @@ REJECTIONS = [
     ("g-band-three-values", _set(("controller", "g_band"), [0.5, 1.0, 2.0]), ["controller.g_band"]),
     ("rbf-count-zero", _set(("networks", "f", "q"), [-1.0, 1.0, 0]), ["networks.f.q[2]", "[1, 50]"]),
     ("rbf-high-below-low", _set(("networks", "g", "q"), [1.0, -1.0, 5]), ["networks.g.q", "high must exceed low"]),
-    ("rbf-zero-width", _set(("networks", "p_observer", "width"), 0.0), ["networks.p_observer.width", "> 0"]),
+    ("rbf-zero-width", _set(("networks", "p_observer", "width"), 0.0), ["networks.p_observer.width", ">= 1e-06"]),
     ("bad-name", _set(("name",), "../evil"), ["name", "letters, digits"]),
     # wrong counts
     ("one-trajectory-for-two-joints", _drop_trajectory, ["trajectory", "expected 2", "got 1"]),
@@ -352,4 +352,4 @@ def test_round_trip_without_optional_fields():
     again = from_dict(sc.to_dict())
     assert _fields(again) == _fields(sc)
     assert again.simulation["q0"] == [0.1, -0.2] and again.simulation["dq0"] is None
-    assert sc.with_simulation(duration=1.0).simulation["duration"] == 1.0
+    assert sc.with_simulation(duration=7.0).simulation["duration"] == 7.0

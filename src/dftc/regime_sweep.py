@@ -11,7 +11,7 @@ from .batch import simulate_many
 from .compare import transient
 from .metrics import joint_metrics
 from .regimes import PRACTICAL, variant
-from .scenario import PAPER, from_dict, shipped
+from .scenario import PAPER, shipped
 
 # (label, changes to the practical preset; None: the paper regime, the scenario's printed gains)
 PRESETS = (
@@ -30,10 +30,8 @@ def _scenario(name: str, changes: dict | None, controller: str):
     sc = variant(shipped(name), controller, "paper" if changes is None else "practical", "torque_sensor")
     if not changes:
         return sc
-    raw = sc.to_dict()
-    raw["controller"].update(changes)
-    raw["name"] = sc.name + "__" + "_".join(f"{k}{v:g}".replace(".", "p") for k, v in changes.items())
-    return from_dict(raw, sc.source)
+    tag = "_".join(f"{k}{v:g}".replace(".", "p") for k, v in changes.items())
+    return sc.replace({**{f"controller.{k}": v for k, v in changes.items()}, "name": f"{sc.name}__{tag}"})
 
 
 def sweep(threads: int | None = None, names=PAPER, log=None) -> list[dict]:

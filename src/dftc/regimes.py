@@ -7,7 +7,8 @@ scenario's [controller] table does not write itself.
 """
 from __future__ import annotations
 
-from .scenario import CONTROLLER, Scenario, from_dict
+from .frozen import thaw
+from .scenario import MAX_NAME, Scenario, ScenarioError
 
 PRACTICAL = {
     "rho2": 5.0,             # switching gain of Eq (48), 1/40 of the printed 200
@@ -23,25 +24,30 @@ CONTROLLERS = ("dftc", "dftc_nocomp", "pid", "computed_torque", "smc")
 def variant(sc: Scenario, controller: str, regime: str = "paper", observer: str = "local",
             faults: bool = True) -> Scenario:
     """``sc`` with one controller (CONTROLLERS), DFTC gain regime, observer level, and its faults
-    kept or removed (the fault-free twin sets the detection thresholds). The name says which."""
+    kept or removed (the fault-free twin sets the detection thresholds). The name says which.
+
+    The [controller] table is the one the scenario writes. In the scenario's own regime its gains
+    stay as written; in the other regime the keys of PRACTICAL take that regime's values (the
+    preset's, or the printed defaults for ``paper``), since the file wrote them for its own.
+    """
     if controller not in CONTROLLERS:
         raise ValueError(f"controller: must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
-    raw = sc.to_dict()
-    ct = raw["controller"]
+    ct = thaw(sc.given.get("controller", {})) if sc.given else sc.to_dict()["controller"]
     if controller.startswith("dftc"):
-        if regime == "practical":
-            ct = {k: v for k, v in ct.items() if k not in PRACTICAL}
-        elif sc.controller["regime"] == "practical":    # back to the printed values of those keys
-            ct.update({k: CONTROLLER[k][1] for k in PRACTICAL})
+        if regime != sc.controller["regime"]:
+            for key in PRACTICAL:
+                ct.pop(key, None)
         ct["regime"] = regime
         ct["kind"] = "dftc"
         ct["compensate"] = controller == "dftc"
     else:
         ct["kind"] = controller
-    raw["controller"] = ct
-    raw["observer"]["level"] = observer
     tag = controller if not controller.startswith("dftc") else f"{controller}_{regime}"
-    raw["name"] = f"{sc.name}__{tag}__{observer}" + ("" if faults else "__fault_free")
+    name = f"{sc.name}__{tag}__{observer}" + ("" if faults else "__fault_free")
+    if len(name) > MAX_NAME:
+        raise ScenarioError(f"name: at most {MAX_NAME - (len(name) - len(sc.name))} characters for this variant "
+                            f"({name[len(sc.name):]!r} is appended), got {len(sc.name)}")
+    changes = {"controller": ct, "observer.level": observer, "name": name}
     if not faults:
-        raw["faults"] = []
-    return from_dict(raw, sc.source)
+        changes["faults"] = []
+    return sc.replace(changes)

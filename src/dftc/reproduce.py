@@ -9,7 +9,7 @@ from pathlib import Path
 from .metrics import run_metrics
 from .outputs import json_safe, write_run
 from .report import write_report
-from .scenario import PAPER, Scenario, from_dict, shipped
+from .scenario import MAX_NAME, PAPER, Scenario, ScenarioError, shipped
 from .sim import build, simulate
 
 STEP_TOLERANCE = 0.05
@@ -17,10 +17,11 @@ STEP_TOLERANCE = 0.05
 
 def fault_free(sc: Scenario) -> Scenario:
     """The same scenario without its faults (name suffixed _nofault)."""
-    raw = sc.to_dict()
-    raw["faults"] = []
-    raw["name"] = sc.name + "_nofault"
-    return from_dict(raw, sc.source)
+    name = sc.name + "_nofault"
+    if len(name) > MAX_NAME:
+        raise ScenarioError(f"name: at most {MAX_NAME - 8} characters for a run with faults (its fault-free twin "
+                            f"appends '_nofault'), got {len(sc.name)}")
+    return sc.replace({"faults": [], "name": name})
 
 
 def _changes(base: dict, other: dict) -> list[dict]:

@@ -1,270 +1,30 @@
-"""The scenario schema: parse a TOML file, validate every field, fill defaults.
+"""Scenarios: parse a TOML file, validate every field, fill defaults.
 
-A scenario is plain data. Every key is checked: unknown keys, wrong types and
-out-of-range values raise ``ScenarioError`` with a one-line message naming the
-field and what is allowed. Fault expressions are parsed by ``dftc.expr`` (an
-AST whitelist); scenario text is never evaluated.
+A scenario is plain, read-only data. Every key is checked (schema.py): unknown keys, wrong
+types and out-of-range values raise ``ScenarioError`` with a one-line message naming the field
+and what is allowed, and the limits of schema.py (file size, nesting, joints, faults, terms,
+steps, record memory) are checked before anything is built. Fault expressions are parsed by
+``dftc.expr`` (an AST whitelist); scenario text is never evaluated.
 """
 from __future__ import annotations
 
-import copy
 import math
+import os
 import re
+import stat
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any, Callable
 
 from . import expr
 from .frozen import FrozenList, freeze, thaw
-
-ROBOT_MODELS = {"config_a": 2, "config_a_chain": 2, "config_b": 4}
-OBSERVER_LEVELS = ("local", "torque_sensor", "oracle")
-CONTROLLER_KINDS = ("dftc", "pid", "computed_torque", "smc")
-REGIMES = ("paper", "practical")
-
-
-class ScenarioError(ValueError):
-    """A scenario field is missing, unknown, of the wrong type or out of range."""
-
-
-# ----------------------------------------------------------------------------- field checks
-
-def _num(lo: float | None = None, hi: float | None = None, lo_open=False, hi_open=False):
-    def check(path, v):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ScenarioError(f"{path}: expected a finite number, got {v!r}")
-        v = float(v)
-        if lo is not None and (v < lo or (lo_open and v == lo)):
-            raise ScenarioError(f"{path}: must be {'>' if lo_open else '>='} {lo:g}, got {v:g}")
-        if hi is not None and (v > hi or (hi_open and v == hi)):
-            raise ScenarioError(f"{path}: must be {'<' if hi_open else '<='} {hi:g}, got {v:g}")
-        return v
-    check.what = "number"
-    return check
-
-
-def _int(lo: int, hi: int):
-    def check(path, v):
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise ScenarioError(f"{path}: expected an integer, got {v!r}")
-        if not lo <= v <= hi:
-            raise ScenarioError(f"{path}: must be an integer in [{lo}, {hi}], got {v}")
-        return v
-    return check
-
-
-def _bool(path, v):
-    if not isinstance(v, bool):
-        raise ScenarioError(f"{path}: expected true or false, got {v!r}")
-    return v
-
-
-def _str(path, v):
-    if not isinstance(v, str) or not v.strip():
-        raise ScenarioError(f"{path}: expected a non-empty string, got {v!r}")
-    return v
-
-
-def _name(path, v):
-    v = _str(path, v)
-    if not all(c.isalnum() or c in "-_" for c in v):
-        raise ScenarioError(f"{path}: use letters, digits, '-' and '_' only, got {v!r}")
-    return v
-
-
-def _choice(*options):
-    def check(path, v):
-        if v not in options:
-            raise ScenarioError(f"{path}: must be one of {', '.join(map(repr, options))}, got {v!r}")
-        return v
-    return check
-
-
-def _range3(path, v):
-    """[lo, hi, count] for an RBF grid axis."""
-    if not isinstance(v, list) or len(v) != 3:
-        raise ScenarioError(f"{path}: expected [low, high, count], got {v!r}")
-    lo = _num()(f"{path}[0]", v[0])
-    hi = _num()(f"{path}[1]", v[1])
-    cnt = _int(1, 50)(f"{path}[2]", v[2])
-    if cnt > 1 and not hi > lo:
-        raise ScenarioError(f"{path}: high must exceed low, got {v!r}")
-    return [lo, hi, cnt]
-
-
-def _pairs(path, v):
-    """[[amplitude, frequency], ...] for trajectory terms."""
-    if not isinstance(v, list):
-        raise ScenarioError(f"{path}: expected a list of [amplitude, frequency] pairs, got {v!r}")
-    out = []
-    for k, pair in enumerate(v):
-        if not isinstance(pair, list) or len(pair) != 2:
-            raise ScenarioError(f"{path}[{k}]: expected [amplitude, frequency], got {pair!r}")
-        out.append([_num()(f"{path}[{k}][0]", pair[0]), _num(0.0)(f"{path}[{k}][1]", pair[1])])
-    return out
-
-
-def _vector(path, v):
-    if not isinstance(v, list) or not all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v):
-        raise ScenarioError(f"{path}: expected a list of finite numbers, got {v!r}")
-    return [float(x) for x in v]
-
-
-def _table(path: str, data: Any, spec: dict[str, tuple[Callable, Any]]) -> dict:
-    """Validate one TOML table against ``spec`` = {key: (check, default)}; default REQUIRED = must be given."""
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{path}: expected a table, got {type(data).__name__}")
-    unknown = sorted(set(data) - set(spec))
-    if unknown:
-        raise ScenarioError(f"{path}.{unknown[0]}: unknown key (allowed: {', '.join(sorted(spec))})")
-    out = {}
-    for key, (check, default) in spec.items():
-        p = f"{path}.{key}" if path else key
-        if key in data:
-            out[key] = check(p, data[key])
-        elif default is REQUIRED:
-            raise ScenarioError(f"{p}: required field is missing")
-        else:
-            out[key] = copy.deepcopy(default)
-    return out
-
-
-REQUIRED = object()
-
-# ----------------------------------------------------------------------------- the schema
-
-def _limit(path, v):
-    """A torque limit: a positive number or inf (TOML ``inf``)."""
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v) or not v > 0:
-        raise ScenarioError(f"{path}: expected a number > 0 or inf, got {v!r}")
-    return float(v)
-
-
-def _vec3(path, v):
-    v = _vector(path, v)
-    if len(v) != 3:
-        raise ScenarioError(f"{path}: expected 3 numbers, got {len(v)}")
-    return v
-
-
-def _inertia(path, v):
-    """3 principal moments [Ixx, Iyy, Izz] or a 3x3 matrix [[...], [...], [...]]."""
-    if isinstance(v, list) and len(v) == 3 and all(isinstance(r, list) for r in v):
-        return [_vec3(f"{path}[{i}]", r) for i, r in enumerate(v)]
-    return _vec3(path, v)
-
-
-def _defaults(spec):
-    return {k: copy.deepcopy(d) for k, (_, d) in spec.items()}
-
-
-FRICTION = {
-    "viscous": (_num(0.0), 0.0),
-    "coulomb": (_num(0.0), 0.0),
-    "position_amplitude": (_num(), 0.0),
-    "position_frequency": (_num(), 0.0),
-    "coulomb_velocity": (_num(0.0, 1.0), 0.01),
-}
-JOINT_PROPS = {   # a joint module's properties, for a named model or a URDF arm
-    "friction": (lambda p, v: _table(p, v, FRICTION), None),
-    "rotor_inertia": (_num(0.0), 0.0),
-    "gear_ratio": (_num(0.0, lo_open=True), 1.0),
-    "torque_limit": (_limit, math.inf),
-}
-JOINT_MODULE = {**JOINT_PROPS, "kind": (_choice("joint"), REQUIRED), "axis": (_vec3, [0.0, 0.0, 1.0])}
-LINK_MODULE = {
-    "kind": (_choice("link"), REQUIRED),
-    "offset": (_vec3, REQUIRED),
-    "mass": (_num(0.0), REQUIRED),
-    "com": (_vec3, [0.0, 0.0, 0.0]),
-    "inertia": (_inertia, [0.0, 0.0, 0.0]),
-    "twist": (_vec3, [0.0, 0.0, 0.0]),
-}
-PLACEMENT = {"xyz": (_vec3, [0.0, 0.0, 0.0]), "rpy": (_vec3, [0.0, 0.0, 0.0])}
-TRAJECTORY = {
-    "offset": (_num(), 0.0),
-    "cos": (_pairs, []),
-    "sin": (_pairs, []),
-}
-FAULT_BASE = {"joint": (_int(1, 64), REQUIRED), "onset": (_num(0.0), REQUIRED)}
-FAULT_KINDS = {   # the fault library; every kind's own keys (docs: README, faults.py)
-    "expression": {"expression": (_str, REQUIRED)},
-    "bias": {"value": (_num(), REQUIRED)},
-    "incipient": {"value": (_num(), REQUIRED), "ramp": (_num(0.0, lo_open=True), REQUIRED)},
-    "intermittent": {"value": (_num(), REQUIRED), "period": (_num(0.0, lo_open=True), REQUIRED),
-                     "duty": (_num(0.0, 1.0, lo_open=True, hi_open=True), REQUIRED)},
-    "oscillatory": {"amplitude": (_num(), REQUIRED), "frequency": (_num(0.0, lo_open=True), REQUIRED),
-                    "phase": (_num(), 0.0)},
-    "loss_of_effectiveness": {"k": (_num(0.0, 1.0), REQUIRED)},
-    "stuck": {},
-    "free_swinging": {},
-    "saturation": {"limit": (_num(0.0, lo_open=True), REQUIRED)},
-}
-SIMULATION = {
-    "dt": (_num(1e-6, 1e-2), 1e-4),
-    "duration": (_num(0.0, 3600.0, lo_open=True), 20.0),
-    "control_period": (_num(1e-6, 0.1), 1e-4),
-    "record_every": (_int(1, 1_000_000), None),   # None: the smallest that keeps max_samples
-    "max_samples": (_int(2, 100_000_000), 100_000),
-    "integrator": (_choice("rk4"), "rk4"),
-    "q0": (_vector, None),
-    "dq0": (_vector, None),
-    "divergence_limit": (_num(0.0, lo_open=True), 100.0),
-}
-OBSERVER = {
-    "kappa1": (_num(0.0), 10.0),
-    "kappa2": (_num(0.0, lo_open=True), 30.0),
-    "sigma": (_num(0.0, lo_open=True), 0.02),
-    "eta_f": (_num(0.0), 0.02),
-    "eta_g": (_num(0.0), 0.02),
-    "eta_p": (_num(0.0), 0.01),
-    "lambda": (_num(0.0), 1.0),
-    "theta_p_max": (_num(0.0), 10.0),
-    "level": (_choice(*OBSERVER_LEVELS), "local"),
-    "bandwidth": (_num(0.0, lo_open=True), 300.0),   # 1/s, torque_sensor and oracle estimates
-}
-CONTROLLER = {
-    "k1": (_num(0.0), 0.001),
-    "k2": (_num(0.0), 200.0),
-    "rho1": (_num(0.0, lo_open=True), 10.0),
-    "rho2": (_num(0.0), 200.0),
-    "mu": (_num(0.0), 0.01),
-    "eta_f": (_num(0.0), 0.001),
-    "eta_g": (_num(0.0), 0.001),
-    "eta_p": (_num(0.0), 500.0),
-    "boundary_layer": (_num(0.0), 0.0),
-    "p_deadzone": (_num(0.0), 0.05),
-    "theta_p_max": (_num(0.0), 20.0),
-    "g_band": (_vector, [0.2, 5.0]),
-    "compensate": (_bool, True),
-    "nominal_model": (_bool, True),
-    "kind": (_choice(*CONTROLLER_KINDS), "dftc"),
-    "regime": (_choice(*REGIMES), "paper"),
-}
-BASELINE_PID = {"bandwidth": (_num(0.0, lo_open=True), 30.0)}
-BASELINE_CT = {"bandwidth": (_num(0.0, lo_open=True), 30.0)}
-BASELINE_SMC = {"lambda": (_num(0.0, lo_open=True), 20.0),   # 1/s, s = de + lambda e
-                "gain": (_num(0.0), 50.0),                    # rad/s^2: switching torque K = M_i x gain
-                "boundary_layer": (_num(0.0), 0.05)}          # rad/s, of sat(s / phi)
-BASELINES = {
-    "pid": (lambda p, v: _table(p, v, BASELINE_PID), _defaults(BASELINE_PID)),
-    "computed_torque": (lambda p, v: _table(p, v, BASELINE_CT), _defaults(BASELINE_CT)),
-    "smc": (lambda p, v: _table(p, v, BASELINE_SMC), _defaults(BASELINE_SMC)),
-}
-FDI = {
-    "margin": (_num(1.0), 2.0),          # threshold = margin x the fault-free run's peak residual ...
-    "floor": (_num(0.0, lo_open=True), 0.1),   # ... and at least this many N m
-    "arm_after": (_num(0.0), 1.0),       # s; alarms before this time are not counted (start transient)
-    "filter": (_num(0.0), 0.005),        # s; time constant of the residual's low-pass filter
-}
-RBF_2D = {"q": (_range3, [-1.5, 1.5, 5]), "dq": (_range3, [-4.0, 4.0, 5]), "width": (_num(0.0, lo_open=True), 1.0)}
-RBF_Q = {"q": (_range3, [-1.5, 1.5, 5]), "width": (_num(0.0, lo_open=True), 1.0)}
-RBF_ABS = {"x": (_range3, [0.0, 0.1, 5]), "width": (_num(0.0, lo_open=True), 1.0)}
-TOP = {"name", "description", "robot", "trajectory", "faults", "simulation", "observer", "controller", "networks",
-       "baselines", "fdi"}
+from .schema import (BASELINES, CONTROLLER, CONTROLLER_KINDS, FAULT_BASE, FAULT_KINDS, FDI, FRICTION,  # noqa: F401
+                     GRAVITY_VECTOR, JOINT_MODULE, JOINT_PROPS, LINK_MODULE, MAX_FAULTS, MAX_FILE_BYTES,
+                     MAX_JOINTS, MAX_MODULES, MAX_NAME, MAX_STEPS, NETWORKS, OBSERVER, OBSERVER_LEVELS, PLACEMENT,
+                     REGIMES, REQUIRED, ROBOT_MODELS, SIMULATION, TOP, TRAJECTORY, ScenarioError, check_tree,
+                     choice, defaults, limit, list_of_tables, name as check_name, record_bytes, recording, show,
+                     sub, table, text)
 
 
 _UNSET = object()
@@ -291,8 +51,8 @@ class Scenario:
     source: str = "<dict>"
     programs: list = field(default_factory=list, repr=False)
     robot_spec: dict = field(default_factory=dict)   # the validated [robot] table (without joints)
-    baselines: dict = field(default_factory=lambda: _table("baselines", {}, BASELINES))
-    fdi: dict = field(default_factory=lambda: _table("fdi", {}, FDI))
+    baselines: dict = field(default_factory=lambda: table("baselines", {}, BASELINES))
+    fdi: dict = field(default_factory=lambda: table("fdi", {}, FDI))
     given: dict = field(default_factory=dict, repr=False, compare=False)   # the table as written
 
     def __post_init__(self):
@@ -410,11 +170,14 @@ def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
     """Validate a parsed scenario table; raises ScenarioError on the first problem."""
     if not isinstance(raw, dict):
         raise ScenarioError("scenario: expected a table")
+    check_tree(raw)
     unknown = sorted(set(raw) - TOP)
     if unknown:
         raise ScenarioError(f"{unknown[0]}: unknown top-level key (allowed: {', '.join(sorted(TOP))})")
-    name = _name("name", raw["name"]) if "name" in raw else _raise("name: required field is missing")
-    description = _str("description", raw["description"]) if "description" in raw else ""
+    if "name" not in raw:
+        raise ScenarioError("name: required field is missing")
+    name = check_name("name", raw["name"])
+    description = text()("description", raw["description"]) if "description" in raw else ""
 
     if "robot" not in raw:
         raise ScenarioError("robot: required table is missing ([robot] with model, urdf or modules)")
@@ -423,37 +186,15 @@ def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
 
     if "trajectory" not in raw:
         raise ScenarioError("trajectory: required (one [[trajectory]] table per joint)")
-    traj_raw = _list_of_tables("trajectory", raw["trajectory"])
+    traj_raw = list_of_tables("trajectory", raw["trajectory"])
     if len(traj_raw) != n:
         raise ScenarioError(f"trajectory: expected {n} [[trajectory]] tables (one per joint), got {len(traj_raw)}")
-    trajectory = [_table(f"trajectory[{i}]", t, TRAJECTORY) for i, t in enumerate(traj_raw)]
+    trajectory = [table(f"trajectory[{i}]", t, TRAJECTORY) for i, t in enumerate(traj_raw)]
 
-    faults, programs = [], []
-    for k, f in enumerate(_list_of_tables("faults", raw.get("faults", []))):
-        kind = f.get("kind", "expression" if "expression" in f else None)
-        if kind not in FAULT_KINDS:
-            raise ScenarioError(f"faults[{k}].kind: must be one of {', '.join(map(repr, FAULT_KINDS))}, got {kind!r}")
-        f = _table(f"faults[{k}]", f, {**FAULT_BASE, "kind": (_choice(*FAULT_KINDS), kind), **FAULT_KINDS[kind]})
-        if f["joint"] > n:
-            raise ScenarioError(f"faults[{k}].joint: must be in [1, {n}], got {f['joint']}")
-        try:
-            programs.append(expr.parse(f["expression"] if kind == "expression" else "0"))
-        except expr.ExpressionError as exc:
-            raise ScenarioError(f"faults[{k}].expression: {exc}") from None
-        faults.append(f)
+    simulation = _simulation(raw.get("simulation", {}), n)
+    faults, programs = _faults(raw.get("faults", []), n, simulation["duration"])
 
-    simulation = _table("simulation", raw.get("simulation", {}), SIMULATION)
-    for key in ("q0", "dq0"):
-        if simulation[key] is not None and len(simulation[key]) != n:
-            raise ScenarioError(f"simulation.{key}: expected {n} values, got {len(simulation[key])}")
-    ratio = simulation["control_period"] / simulation["dt"]
-    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-        raise ScenarioError(f"simulation.control_period: must be a whole multiple of dt = {simulation['dt']:g}, "
-                            f"got {simulation['control_period']:g}")
-    if simulation["duration"] / simulation["dt"] > 2e8:
-        raise ScenarioError("simulation.duration: more than 2e8 steps; raise dt or shorten the run")
-
-    observer = _table("observer", raw.get("observer", {}), OBSERVER)
+    observer = table("observer", raw.get("observer", {}), OBSERVER)
     if observer["level"] != "local" and observer["bandwidth"] * simulation["control_period"] > 1.0:
         raise ScenarioError(f"observer.bandwidth: must be at most 1 / control_period = "
                             f"{1.0 / simulation['control_period']:g} 1/s, got {observer['bandwidth']:g}")
@@ -461,21 +202,66 @@ def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
     if isinstance(ct_raw, dict) and ct_raw.get("regime") == "practical":
         from .regimes import PRACTICAL       # the preset fills the keys the table does not write
         ct_raw = {**PRACTICAL, **ct_raw}
-    controller = _table("controller", ct_raw, CONTROLLER)
+    controller = table("controller", ct_raw, CONTROLLER)
     band = controller["g_band"]
-    if len(band) != 2 or not 0.0 < band[0] <= 1.0 <= band[1]:
-        raise ScenarioError(f"controller.g_band: expected [low, high] with 0 < low <= 1 <= high, got {band!r}")
-    networks = _table("networks", raw.get("networks", {}), {
-        "f": (lambda p, v: _table(p, v, RBF_2D), _defaults(RBF_2D)),
-        "g": (lambda p, v: _table(p, v, RBF_Q), _defaults(RBF_Q)),
-        "p_observer": (lambda p, v: _table(p, v, RBF_ABS), _defaults(RBF_ABS)),
-        "p_controller": (lambda p, v: _table(p, v, {**RBF_ABS, "x": (_range3, [0.0, 1.0, 5])}),
-                         {"x": [0.0, 1.0, 5], "width": 1.0}),
-    })
-    baselines = _table("baselines", raw.get("baselines", {}), BASELINES)
-    fdi = _table("fdi", raw.get("fdi", {}), FDI)
+    if not 0.0 < band[0] <= 1.0 <= band[1]:
+        raise ScenarioError(f"controller.g_band: expected [low, high] with 0 < low <= 1 <= high, got {show(band)}")
+    networks = table("networks", raw.get("networks", {}), NETWORKS)
+    baselines = table("baselines", raw.get("baselines", {}), BASELINES)
+    fdi = table("fdi", raw.get("fdi", {}), FDI)
     return Scenario(name, description, label, joints, trajectory, faults, simulation,
                     observer, controller, networks, source, programs, robot_spec, baselines, fdi, given=raw)
+
+
+def _simulation(data, n: int) -> dict:
+    """The [simulation] table, with its time grid and record buffer checked against the limits."""
+    sim = table("simulation", data, SIMULATION)
+    for key in ("q0", "dq0"):
+        if sim[key] is not None and len(sim[key]) != n:
+            raise ScenarioError(f"simulation.{key}: expected {n} values, got {len(sim[key])}")
+    dt = sim["dt"]
+    ratio = sim["control_period"] / dt
+    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        raise ScenarioError(f"simulation.control_period: must be a whole multiple of dt = {dt:g}, "
+                            f"got {sim['control_period']:g}")
+    steps = sim["duration"] / dt
+    if steps > MAX_STEPS:
+        raise ScenarioError(f"simulation.duration: at most {MAX_STEPS:.0e} steps of dt, got {steps:.3g}; "
+                            "raise dt or shorten the run")
+    if abs(steps - round(steps)) > 1e-9 * steps:
+        raise ScenarioError(f"simulation.duration: must be a whole multiple of dt = {dt:g}, got {sim['duration']:g}")
+    if sim["duration"] < sim["control_period"] * (1.0 - 1e-9):
+        raise ScenarioError(f"simulation.duration: must be at least one control period "
+                            f"({sim['control_period']:g} s), got {sim['duration']:g}")
+    n_rec = recording(sim)[3]
+    need = record_bytes(n, n_rec) / 2 ** 20
+    if need > sim["max_record_mb"]:
+        raise ScenarioError(f"simulation.max_record_mb: the record buffer needs {need:.4g} MiB "
+                            f"(8 (14 n + 1) N bytes, n = {n} joints, N = {n_rec} samples), more than the limit "
+                            f"{sim['max_record_mb']:g}; raise record_every, lower max_samples or raise max_record_mb")
+    return sim
+
+
+def _faults(data, n: int, duration: float) -> tuple[list[dict], list]:
+    """The [[faults]] tables and their expression programs."""
+    faults, programs = [], []
+    for k, f in enumerate(list_of_tables("faults", data, MAX_FAULTS)):
+        kind = f.get("kind", "expression" if "expression" in f else None)
+        if not isinstance(kind, str) or kind not in FAULT_KINDS:
+            raise ScenarioError(f"faults[{k}].kind: must be one of {', '.join(map(repr, FAULT_KINDS))}, "
+                                f"got {show(kind)}")
+        f = table(f"faults[{k}]", f, {**FAULT_BASE, "kind": (choice(*FAULT_KINDS), kind), **FAULT_KINDS[kind]})
+        if f["joint"] > n:
+            raise ScenarioError(f"faults[{k}].joint: must be in [1, {n}], got {f['joint']}")
+        if not f["onset"] < duration:
+            raise ScenarioError(f"faults[{k}].onset: must be before the end of the run "
+                                f"(simulation.duration = {duration:g} s), got {f['onset']:g}")
+        try:
+            programs.append(expr.parse(f["expression"] if kind == "expression" else "0"))
+        except expr.ExpressionError as exc:
+            raise ScenarioError(f"faults[{k}].expression: {exc}") from None
+        faults.append(f)
+    return faults, programs
 
 
 def _robot(data, source: str) -> tuple[str, dict, list[dict]]:
@@ -490,30 +276,10 @@ def _robot(data, source: str) -> tuple[str, dict, list[dict]]:
         raise ScenarioError("robot: give exactly one of model, urdf, modules"
                             + (f", got {', '.join(kinds)}" if kinds else ""))
     if kinds[0] == "modules":
-        t = _table("robot", data, {"modules": (_list_of_tables, REQUIRED), "gravity": (_vec3, [0.0, 0.0, -9.81]),
-                                   "base": (lambda p, v: _table(p, v, PLACEMENT), _defaults(PLACEMENT))})
-        modules = []
-        for k, m in enumerate(t["modules"]):
-            path = f"robot.modules[{k}]"
-            kind = m.get("kind")
-            if kind not in ("joint", "link"):
-                raise ScenarioError(f"{path}.kind: must be 'joint' or 'link', got {kind!r}")
-            mod = _table(path, m, JOINT_MODULE if kind == "joint" else LINK_MODULE)
-            if kind == "joint":
-                mod["friction"] = _table(f"{path}.friction", mod["friction"] or {}, FRICTION)
-            modules.append(mod)
-        t["modules"] = modules
-        from .robot.arms import assemble_modules
-        from .robot.modules import AssemblyError
-        try:
-            assemble_modules(t)
-        except AssemblyError as exc:
-            raise ScenarioError(f"robot.{exc}") from None
-        joints = [{k: m[k] for k in JOINT_PROPS} for m in modules if m["kind"] == "joint"]
-        return "modules", t, joints
+        return _modules(data)
     if kinds[0] == "urdf":
-        t = _table("robot", data, {"urdf": (_str, REQUIRED), "tip_link": (_str, None),
-                                   "gravity": (_vec3, [0.0, 0.0, -9.81]), "joints": (_list_of_tables, [])})
+        t = table("robot", data, {"urdf": (text(4096), REQUIRED), "tip_link": (text(1000), None),
+                                  "gravity": GRAVITY_VECTOR, "joints": (list_of_tables, [])})
         t["urdf"] = _urdf_path(t["urdf"], source)
         from .robot.arms import load_urdf_arm
         from .robot.urdf import UrdfError
@@ -522,23 +288,52 @@ def _robot(data, source: str) -> tuple[str, dict, list[dict]]:
         except UrdfError as exc:
             raise ScenarioError(f"robot.urdf: {exc}") from None
         n, limits = arm.chain.n, list(arm.effort_limits)
+        if n > MAX_JOINTS:
+            raise ScenarioError(f"robot.urdf: at most {MAX_JOINTS} joints, the arm has {n}")
         label = "urdf:" + Path(t["urdf"]).stem
     else:
-        t = _table("robot", data, {"model": (_choice(*ROBOT_MODELS), REQUIRED), "joints": (_list_of_tables, [])})
+        t = table("robot", data, {"model": (choice(*ROBOT_MODELS), REQUIRED), "joints": (list_of_tables, [])})
         n, limits, label = ROBOT_MODELS[t["model"]], [math.inf] * ROBOT_MODELS[t["model"]], t["model"]
     raw_joints = t.pop("joints")
     if raw_joints and len(raw_joints) != n:
         raise ScenarioError(f"robot.joints: the arm has {n} joints, got {len(raw_joints)} entries")
     joints = []
     for i in range(n):
-        j = _table(f"robot.joints[{i}]", raw_joints[i] if raw_joints else {},
-                   {**JOINT_PROPS, "torque_limit": (_limit, limits[i])})
-        j["friction"] = _table(f"robot.joints[{i}].friction", j["friction"] or {}, FRICTION)
+        j = table(f"robot.joints[{i}]", raw_joints[i] if raw_joints else {},
+                  {**JOINT_PROPS, "torque_limit": (limit, limits[i])})
+        j["friction"] = table(f"robot.joints[{i}].friction", j["friction"] or {}, FRICTION)
         joints.append(j)
     if label == "config_a" and any(j["rotor_inertia"] > 0.0 for j in joints):
         raise ScenarioError("robot.joints: the closed-form model config_a has no rotor inertia; "
                             "use model = \"config_a_chain\" for rotor_inertia > 0")
     return label, t, joints
+
+
+def _modules(data) -> tuple[str, dict, list[dict]]:
+    """``robot.modules``: joint and link modules from the base out, assembled once to check them."""
+    t = table("robot", data, {"modules": (lambda p, v: list_of_tables(p, v, MAX_MODULES), REQUIRED),
+                              "gravity": GRAVITY_VECTOR, "base": (sub(PLACEMENT), defaults(PLACEMENT))})
+    modules = []
+    for k, m in enumerate(t["modules"]):
+        path = f"robot.modules[{k}]"
+        kind = m.get("kind")
+        if kind not in ("joint", "link"):
+            raise ScenarioError(f"{path}.kind: must be 'joint' or 'link', got {show(kind)}")
+        mod = table(path, m, JOINT_MODULE if kind == "joint" else LINK_MODULE)
+        if kind == "joint":
+            mod["friction"] = table(f"{path}.friction", mod["friction"] or {}, FRICTION)
+        modules.append(mod)
+    joints = [{k: m[k] for k in JOINT_PROPS} for m in modules if m["kind"] == "joint"]
+    if len(joints) > MAX_JOINTS:
+        raise ScenarioError(f"robot.modules: at most {MAX_JOINTS} joint modules, got {len(joints)}")
+    t["modules"] = modules
+    from .robot.arms import assemble_modules
+    from .robot.modules import AssemblyError
+    try:
+        assemble_modules(t)
+    except AssemblyError as exc:
+        raise ScenarioError(f"robot.{exc}") from None
+    return "modules", t, joints
 
 
 def _urdf_path(ref: str, source: str) -> str:
@@ -549,34 +344,53 @@ def _urdf_path(ref: str, source: str) -> str:
     p = Path(ref)
     if not p.is_absolute() and source not in ("<dict>", ""):
         p = Path(source).resolve().parent / p
-    if not p.is_file():
-        raise ScenarioError(f"robot.urdf: no such file {str(p)!r} (or a shipped name: {', '.join(SHIPPED_URDFS)})")
+    try:
+        is_file = p.is_file()
+    except (OSError, ValueError):
+        is_file = False
+    if not is_file:
+        raise ScenarioError(f"robot.urdf: no such file {show(str(p), 200)} (or a shipped name: "
+                            f"{', '.join(SHIPPED_URDFS)})")
     return str(p)
 
 
-def _raise(msg):
-    raise ScenarioError(msg)
-
-
-def _list_of_tables(path, v):
-    if not isinstance(v, list) or not all(isinstance(x, dict) for x in v):
-        raise ScenarioError(f"{path}: expected an array of tables ([[{path}]]), got {type(v).__name__}")
-    return v
+def read_text_file(path: str | Path, what: str = "file", limit: int = MAX_FILE_BYTES) -> str:
+    """The UTF-8 text of a regular file of at most ``limit`` bytes; OSError/ValueError with one line
+    otherwise (a FIFO, a device or a folder is refused before it is opened)."""
+    p = Path(path)
+    st = os.stat(p)
+    if not stat.S_ISREG(st.st_mode):
+        raise ValueError(f"not a regular file (a {what} must be a file)")
+    if st.st_size > limit:
+        raise ValueError(f"{st.st_size} bytes, more than the {limit}-byte limit of a {what}")
+    with open(p, "rb") as fh:
+        data = fh.read(limit + 1)
+    if len(data) > limit:
+        raise ValueError(f"more than the {limit}-byte limit of a {what}")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
 
 
 def load(path: str | Path) -> Scenario:
     """Read and validate a scenario TOML file."""
     p = Path(path)
+    where = show(str(p), 200).strip("'\"")
     try:
-        text = p.read_text(encoding="utf-8")
+        text_ = read_text_file(p, "scenario file")
     except OSError as exc:
-        raise ScenarioError(f"{p}: cannot read file ({exc.strerror})") from None
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{p}: not valid TOML (not UTF-8 text: {exc.reason} at byte {exc.start})") from None
+        raise ScenarioError(f"{where}: cannot read file ({exc.strerror or exc})") from None
+    except ValueError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
     try:
-        raw = tomllib.loads(text)
+        raw = tomllib.loads(text_)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{p}: not valid TOML ({exc})") from None
+        raise ScenarioError(f"{where}: not valid TOML ({' '.join(str(exc).split())})") from None
+    except RecursionError:
+        raise ScenarioError(f"{where}: not valid TOML here (nested too deeply)") from None
+    except ValueError as exc:    # e.g. an integer of more than 4300 digits
+        raise ScenarioError(f"{where}: not valid TOML ({show(str(exc), 120)})") from None
     return from_dict(raw, str(p))
 
 
@@ -588,7 +402,7 @@ SHIPPED = ("paper_config_a", "paper_config_b", "modular_config_a", "modular_3dof
 def shipped(name: str) -> Scenario:
     """One of the scenario files that ship inside the package, by name."""
     if name not in SHIPPED:
-        raise ScenarioError(f"scenario: unknown shipped scenario {name!r} (available: {', '.join(SHIPPED)})")
+        raise ScenarioError(f"scenario: unknown shipped scenario {show(name)} (shipped: {', '.join(SHIPPED)})")
     ref = resources.files("dftc") / "scenarios" / f"{name}.toml"
     with resources.as_file(ref) as p:
         return load(p)
