@@ -2,7 +2,8 @@
 ``dftc evaluate``, ``dftc validate``.
 
 Bad input ends with one line on stderr that names the field and what is
-allowed, and exit code 2. A run that diverges keeps what it computed, says
+allowed, and exit code 2, before anything is simulated (the output folders are
+created and checked first). A run that diverges keeps what it computed, says
 where it stopped, and exits with code 1.
 """
 from __future__ import annotations
@@ -11,10 +12,12 @@ import argparse
 import sys
 from pathlib import Path
 
+from . import __version__
 from .scenario import SHIPPED
 
 EXIT_DIVERGED = 1
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -27,6 +30,7 @@ def _parser() -> argparse.ArgumentParser:
         "Decentralized fault-tolerant control of modular robot manipulators: each joint runs a "
         "sliding-mode observer that estimates its actuator fault and a dual closed-loop integral "
         "sliding-mode controller that compensates it (Zhao, Li, Liu, Li, PLoS ONE 2015)."))
+    p.add_argument("--version", action="version", version=f"dftc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     r = sub.add_parser("run", help="run one or more scenario files", description=(
         "Run scenario TOML files. Writes DIR/<scenario name>/metrics.json, trace.npz and figures. "
@@ -73,10 +77,26 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _load(ref: str):
-    from .scenario import SHIPPED, load, shipped
+    """A scenario file, or a shipped scenario by name."""
+    from .scenario import SHIPPED, ScenarioError, load, shipped, show
     if ref in SHIPPED and not Path(ref).exists():
         return shipped(ref)
+    if not Path(ref).exists() and not ref.endswith(".toml") and "/" not in ref:
+        raise ScenarioError(f"scenario: {show(ref)} is neither a file nor a shipped scenario "
+                            f"(shipped: {', '.join(SHIPPED)})")
     return load(ref)
+
+
+def _threads(args) -> None:
+    """--threads: a whole number of the cores numba may use (checked for every command that takes it)."""
+    threads = getattr(args, "threads", None)
+    if threads is None:
+        return
+    import numba
+    from .batch import BatchError
+    limit = numba.config.NUMBA_NUM_THREADS
+    if not 1 <= threads <= limit:
+        raise BatchError(f"threads: must be a whole number in [1, {limit}] (the cores numba may use), got {threads}")
 
 
 def _run(args) -> int:
@@ -88,9 +108,11 @@ def _run(args) -> int:
     for k, name in enumerate(names):
         if name in names[:k]:
             raise BatchError(f"scenario[{k}].name: {name!r} is used twice; each run needs its own output folder")
+    from .outputs import prepare_output
     from .reproduce import fault_free
     twins = [fault_free(sc) for sc in scenarios if sc.faults and not args.no_detection]
     runs = scenarios + twins
+    prepare_output(args.out, names)
     if len(scenarios) == 1:       # one file: its own timing, then its twin
         traces = [simulate(r) for r in runs]
     else:
@@ -114,7 +136,9 @@ def _run(args) -> int:
 
 def _compare(args) -> int:
     from .compare import compare, diverged, summary
+    from .outputs import prepare_output
     sc = _load(args.scenario)
+    prepare_output(args.out)
     rows = compare(sc, args.out, args.threads, log=print)
     print(summary(rows))
     print(f"rows: {Path(args.out) / 'comparison.csv'}; figure: {Path(args.out) / 'comparison.png'}")
@@ -125,11 +149,26 @@ def _compare(args) -> int:
     return EXIT_DIVERGED if bad else 0
 
 
+def _outputs(args) -> None:
+    """Create and check the output folders of the commands that write fixed ones, before they run."""
+    from .outputs import prepare_output
+    from .scenario import PAPER
+    if args.command in ("reproduce", "configurations", "evaluate"):
+        from .configurations import CHAINS
+        names = {"reproduce": PAPER, "configurations": CHAINS, "evaluate": ()}[args.command]
+        prepare_output(args.out, names)
+        if args.docs is not None:
+            prepare_output(args.docs, option="--docs")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     from .batch import BatchError
+    from .outputs import OutputError
     from .scenario import ScenarioError
     try:
+        _threads(args)
+        _outputs(args)
         if args.command == "validate":
             sc = _load(args.scenario)
             print(f"{sc.name}: valid ({sc.n_joints} joints, {len(sc.faults)} faults)")
@@ -154,9 +193,16 @@ def main(argv: list[str] | None = None) -> int:
             res = reproduce(args.out, check_step=not args.no_step_check, docs_dir=args.docs)
             print(f"report: {Path(args.out) / 'report.md'}")
             return 0 if all(m["completed"] for m in res.metrics.values()) else EXIT_DIVERGED
-    except (ScenarioError, BatchError) as exc:
+    except (ScenarioError, BatchError, OutputError) as exc:
         print(f"dftc: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except OSError as exc:          # a write that fails after the checks (a full disk, a folder removed)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"dftc: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("dftc: interrupted; every file written so far is complete", file=sys.stderr)
+        return EXIT_INTERRUPTED
     return 0
 
 

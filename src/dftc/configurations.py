@@ -7,11 +7,12 @@ CONFIGURATIONS.md.
 """
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import numpy as np
 
+from . import atomic
+from .atomic import write_text
 from .outputs import write_run
 from .scenario import Scenario, shipped
 from .sim import simulate
@@ -47,16 +48,16 @@ def run_configurations(out: str | Path, docs_dir: str | Path | None = None, name
         rows.append({"scenario": sc, "metrics": m, "same_parameters": _same_parameters(sc, paper),
                      "saturation": saturation(sc, tr)})
     text = report(rows)
-    (out / "CONFIGURATIONS.md").write_text(text, encoding="utf-8")
+    write_text(out / "CONFIGURATIONS.md", text)
     if docs_dir is not None:
         d = Path(docs_dir)
-        (d / "CONFIGURATIONS.md").write_text(text.replace("](", "](figures/configurations/"), encoding="utf-8")
+        write_text(d / "CONFIGURATIONS.md", text.replace("](", "](figures/configurations/"))
         figs = d / "figures" / "configurations"
         for row in rows:
             name = row["scenario"].name
             (figs / name).mkdir(parents=True, exist_ok=True)
             for png in ("tracking.png", "fault_estimate.png"):
-                shutil.copy(out / name / png, figs / name / png)
+                atomic.copy(out / name / png, figs / name / png)
     return rows
 
 

@@ -1,12 +1,37 @@
-"""Write one run's files: metrics.json, trace.npz and its figures."""
+"""Write one run's files: metrics.json, trace.npz and its figures, each atomically (atomic.py);
+check an output folder before anything is simulated."""
 from __future__ import annotations
 
 import json
 import math
+import os
+import tempfile
 from pathlib import Path
 
+from .atomic import replacing, write_text
 from .metrics import run_metrics
 from .trace import Trace
+
+
+class OutputError(ValueError):
+    """An output folder that cannot be created or written; the message names the option."""
+
+
+def prepare_output(out_dir: str | Path, names=(), option: str = "--out") -> Path:
+    """Create ``out_dir`` and ``out_dir/<name>`` for every name, and check that a file can be written in
+    each, before any run starts; raises OutputError with one line naming ``option``."""
+    out = Path(out_dir)
+    for d in (out, *(out / n for n in names)):
+        try:
+            if d.exists() and not d.is_dir():
+                raise OutputError(f"{option}: {str(d)!r} exists and is not a folder")
+            d.mkdir(parents=True, exist_ok=True)
+            fd, probe = tempfile.mkstemp(prefix=".write-check.", dir=d)
+            os.close(fd)
+            os.unlink(probe)
+        except OSError as exc:
+            raise OutputError(f"{option}: cannot write into {str(d)!r} ({exc.strerror or exc})") from None
+    return out
 
 
 def json_safe(x):
@@ -40,9 +65,12 @@ def write_run(trace: Trace, out_dir: str | Path, figures: bool = True, fault_fre
     if fault_free is not None:
         m["detection"] = detection(trace, fault_free, fdi_settings)
     m = json_safe(m)
-    (d / "metrics.json").write_text(json.dumps(m, indent=2) + "\n", encoding="utf-8")
-    trace.save(d / "trace.npz")
+    with replacing(d / "trace.npz") as tmp:
+        trace.save(tmp)
+    write_text(d / "metrics.json", json.dumps(m, indent=2) + "\n")
     if figures:
-        from .plots import plot_run
-        plot_run(trace, d)
+        from .plots import FILENAMES, plot_errors_and_torques, plot_fault_estimates, plot_tracking
+        for name, plot in zip(FILENAMES, (plot_fault_estimates, plot_tracking, plot_errors_and_torques)):
+            with replacing(d / name) as tmp:
+                plot(trace, tmp)
     return m

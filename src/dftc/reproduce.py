@@ -2,10 +2,11 @@
 from __future__ import annotations
 
 import json
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import atomic
+from .atomic import write_text
 from .metrics import run_metrics
 from .outputs import json_safe, write_run
 from .report import write_report
@@ -98,7 +99,7 @@ def reproduce(out_dir: str | Path, figures: bool = True, check_step: bool = True
         if check_step:
             log(f"step check for {name} (dt halved) ...")
             res.step[name] = step_check(sc)
-            (out / name / "step_check.json").write_text(json.dumps(res.step[name], indent=2) + "\n")
+            write_text(out / name / "step_check.json", json.dumps(res.step[name], indent=2) + "\n")
     write_report(res, out / "report.md", image_prefix="")
     if docs_dir is not None:
         docs = Path(docs_dir)
@@ -106,6 +107,6 @@ def reproduce(out_dir: str | Path, figures: bool = True, check_step: bool = True
         for name in PAPER:
             (fig_dir / name).mkdir(parents=True, exist_ok=True)
             for png in (out / name).glob("*.png"):
-                shutil.copy(png, fig_dir / name / png.name)
+                atomic.copy(png, fig_dir / name / png.name)
         write_report(res, docs / "REPRODUCTION.md", image_prefix="figures/")
     return res

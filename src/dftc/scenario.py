@@ -143,7 +143,7 @@ def _set_path(raw, filled, path: str, value) -> None:
     steps = _path_steps(path)
     node, full = raw, filled
     for depth, key in enumerate(steps):
-        where = path if depth == len(steps) - 1 else ".".join(map(str, steps[:depth + 1]))
+        where = "".join(f"[{k}]" if isinstance(k, int) else f".{k}" for k in steps[:depth + 1]).lstrip(".")
         last = depth == len(steps) - 1
         if isinstance(key, int):
             if not isinstance(node, list) or key >= len(node):
