@@ -24,10 +24,8 @@ DURATION = 3.0      # post window [2.5 s, 3 s]
 
 
 def short_raw() -> dict:
-    raw = shipped("paper_config_a").with_simulation(duration=DURATION).to_dict()
-    raw["faults"][0]["onset"] = ONSET
-    raw["name"] = "short_a"
-    return raw
+    return shipped("paper_config_a").replace({"simulation.duration": DURATION, "faults[0].onset": ONSET,
+                                              "name": "short_a"}).to_dict()
 
 
 @pytest.fixture(scope="module")
@@ -274,3 +272,24 @@ def test_document_from_made_up_rows():
                for s in lines)
     assert any("reaches NRMSE ≤ 0.05 in 6 of 6 runs with the local observer and in 5 of 6 with the torque sensor"
                in s for s in lines)
+
+
+def test_goals_and_advice_judge_every_faulty_joint():
+    """paper_config_b with faults on joints 1 (6 s) and 3 (8 s): each faulty joint has its own goals,
+    isolation is judged against the first fault, and the advice counts faulty joints."""
+    rows = fake_rows(n=4)
+    for r in rows:
+        if r["joint"] == 3:
+            r.update({"faulty": True, "fault_onset": 8.0, "false_estimate_ratio": None,
+                      "fault_estimate_nrmse": 0.01, "fault_settling_time": 0.05})
+            if (r["controller"], r["regime"], r["observer"]) == ("dftc", "practical", "torque_sensor"):
+                r["detection_delay"] = 0.07
+    results = {"paper_config_a": fake_rows(), "paper_config_b": rows}
+    gs = [g for g in goals(results) if g["scenario"] == "paper_config_b"]
+    assert len(gs) == 6 + 6 + 2 + 2 * 2 + 2 * 1 + 2        # per faulty joint: 2 x 2 estimate, 2 delay, 2 regime
+    assert {g["criterion"] for g in gs if not g["met"]} == {"joint 3: detection_delay ≤ 0.05 s"}
+    assert [g["criterion"] for g in gs if g["criterion"].startswith("isolated")] == ["isolated_joint = 1"] * 2
+    lines = advice(results)
+    assert any("on 3 of 3 faulty joints" in s for s in lines), lines
+    assert any(s.startswith("Smallest faulty-joint transient") and "paper_config_b joint 3: " in s for s in lines)
+    assert any(s.startswith("Detection within 0.05 s") and "torque_sensor): 2 of 3 faulty joints" in s for s in lines)

@@ -278,3 +278,111 @@ def test_threshold_count_must_match_joints():
     t = time_axis(1.5)
     with pytest.raises(ValueError):
         fdi.detect(make_trace(np.zeros((t.size, 2)), t), np.array([0.1, 0.1, 0.1]), settings())
+
+
+# ----------------------------------------------------------------------------- boundaries, on exact sample times
+
+DRP = 2.0 ** -7        # a dyadic record period: 1 s, 2 s and every k * DRP are exact sample times
+
+
+def dyadic(duration: float) -> np.ndarray:
+    return np.arange(int(round(duration / DRP)) + 1) * DRP
+
+
+def test_threshold_counts_the_sample_at_arm_after_and_not_the_one_before():
+    t = dyadic(3.0)
+    k1 = 128                                    # t = 1.0 s = arm_after
+    assert t[k1] == 1.0
+    x = np.full((t.size, 2), 0.2)
+    x[k1, 0] = 0.7                              # the peak after arming, at its first sample
+    x[k1 - 1, 1] = 9.0                          # the last sample before arming: ignored
+    thr = fdi.thresholds(make_trace(x, t), settings(margin=2.5, floor=0.1, filter=0.0))
+    np.testing.assert_array_equal(thr, [2.5 * 0.7, 2.5 * 0.2])
+    thr = fdi.thresholds(make_trace(x, t), settings(margin=2.5, floor=0.6, filter=0.0))
+    np.testing.assert_array_equal(thr, [2.5 * 0.7, 0.6])     # the floor where margin x peak is below it
+
+
+def test_alarm_is_strictly_above_the_threshold():
+    t = dyadic(3.0)
+    thr = 0.75
+    x = np.zeros((t.size, 2))
+    x[t >= 2.0, 0] = thr                                        # exactly at the threshold: no alarm
+    x[t >= 2.0, 1] = np.nextafter(thr, np.inf)                  # one ulp above: an alarm
+    out = fdi.detect(make_trace(x, t, fault_joints=[1, 2], fault_onsets=[2.0, 2.0]), np.array([thr, thr]),
+                     settings(filter=0.0))
+    assert out["joints"][0]["first_alarm"] is None and out["joints"][0]["detection_delay"] is None
+    assert out["joints"][1]["first_alarm"] == 2.0 and out["joints"][1]["detection_delay"] == 0.0
+    assert out["isolated_joint"] == 2 and out["false_alarms"] == 0
+
+
+def test_a_nan_residual_is_an_alarm():
+    t = dyadic(3.0)
+    x = np.zeros((t.size, 1))
+    x[t >= 2.5, 0] = np.nan
+    out = fdi.detect(make_trace(x, t), np.array([0.5]), settings(filter=0.005))
+    assert out["joints"][0]["first_alarm"] == 2.5 and out["false_alarms"] == 1
+
+
+def test_filter_matches_the_closed_form_step_response_to_rounding():
+    """tau r' = x - r with x = 1 from the second sample: r(t_k) = 1 - exp(-t_k / tau) at every sample,
+    for the uniform (lfilter) and the non-uniform (loop) branch."""
+    tau = 0.05
+    t = dyadic(1.0)
+    x = np.ones((t.size, 1))
+    x[0] = 0.0
+    np.testing.assert_allclose(fdi.residual(make_trace(x, t), tau)[:, 0], -np.expm1(-t / tau), rtol=0, atol=2e-15)
+    t2 = np.concatenate([t[:64], t[64] + 3.0 * (t[64:] - t[64])])   # the spacing triples half way
+    r2 = fdi.residual(make_trace(x, t2), tau)[:, 0]
+    np.testing.assert_allclose(r2, -np.expm1(-t2 / tau), rtol=0, atol=2e-15)
+
+
+def test_detection_delay_is_zero_for_an_alarm_at_the_onset_sample():
+    t = dyadic(3.0)
+    x = np.zeros((t.size, 1))
+    x[t >= 2.0, 0] = 1.0
+    out = fdi.detect(make_trace(x, t, fault_joints=[1], fault_onsets=[2.0]), np.array([0.5]), settings(filter=0.0))
+    assert out["joints"][0]["detection_delay"] == 0.0
+    assert out["false_alarms"] == 0                              # an episode starting at the onset is not false
+    x[t >= 2.0 + 5 * DRP, 0] = 1.0
+    x[(t >= 2.0) & (t < 2.0 + 5 * DRP), 0] = 0.0
+    out = fdi.detect(make_trace(x, t, fault_joints=[1], fault_onsets=[2.0]), np.array([0.5]), settings(filter=0.0))
+    assert out["joints"][0]["detection_delay"] == 5 * DRP
+
+
+def test_an_alarm_at_the_first_onset_sample_counts_for_isolation():
+    t = dyadic(3.0)
+    x = np.zeros((t.size, 2))
+    x[t == 2.0, 1] = 1.0                                         # healthy joint 2: one sample at the onset
+    x[t >= 2.0 + DRP, 0] = 1.0                                   # faulty joint 1: from the next sample
+    out = fdi.detect(make_trace(x, t, fault_joints=[1], fault_onsets=[2.0]), np.array([0.5, 0.5]),
+                     settings(filter=0.0))
+    assert out["isolated_joint"] == 2 and out["false_alarms"] == 1
+    assert out["joints"][0]["detection_delay"] == DRP
+
+
+def test_each_faulty_joint_is_judged_at_its_own_onset():
+    """Faults on joint 1 from 2 s and on joint 2 from 2.5 s: joint 2's alarm at 2.25 s is false, its
+    delay counts from 2.5 s; isolation looks from the first onset (joint 1 alarms from 2 s + 2
+    samples to 2.375 s only, so judged from 2.5 s joint 2 would be isolated)."""
+    t = dyadic(3.5)
+    x = np.zeros((t.size, 2))
+    x[(t >= 2.25) & (t < 2.3), 1] = 1.0
+    x[t >= 2.5 + 3 * DRP, 1] = 1.0
+    x[(t >= 2.0 + 2 * DRP) & (t < 2.375), 0] = 1.0
+    out = fdi.detect(make_trace(x, t, fault_joints=[2, 1], fault_onsets=[2.5, 2.0]), np.array([0.5, 0.5]),
+                     settings(filter=0.0))
+    assert out["false_alarms"] == 1
+    assert out["joints"][0]["detection_delay"] == 2 * DRP
+    assert out["joints"][1]["detection_delay"] == 3 * DRP
+    assert out["joints"][1]["first_alarm"] == 2.25
+    assert out["isolated_joint"] == 1
+
+
+def test_rising_edges_count_episodes_not_samples():
+    t = dyadic(3.0)
+    x = np.zeros((t.size, 1))
+    for a in (1.25, 1.5, 1.75):
+        x[(t >= a) & (t < a + 0.1), 0] = 1.0                     # three episodes of 13 samples
+    x[t == 2.5, 0] = 1.0                                         # and one of a single sample
+    out = fdi.detect(make_trace(x, t), np.array([0.5]), settings(filter=0.0))
+    assert out["false_alarms"] == 4

@@ -20,9 +20,14 @@ EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 
 
+def one_line(text: str) -> str:
+    """``text`` with every non-printable character (newlines included) escaped."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {one_line(message)}\n")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -135,9 +140,12 @@ def _run(args) -> int:
 
 
 def _compare(args) -> int:
-    from .compare import compare, diverged, summary
+    from .compare import check, compare, diverged, summary, variant_of, variants
     from .outputs import prepare_output
     sc = _load(args.scenario)
+    check(sc, args.threads)
+    for v in variants():              # every variant's name and table, before a folder is made
+        variant_of(sc, *v, faults=False)
     prepare_output(args.out)
     rows = compare(sc, args.out, args.threads, log=print)
     print(summary(rows))
@@ -194,11 +202,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"report: {Path(args.out) / 'report.md'}")
             return 0 if all(m["completed"] for m in res.metrics.values()) else EXIT_DIVERGED
     except (ScenarioError, BatchError, OutputError) as exc:
-        print(f"dftc: error: {exc}", file=sys.stderr)
+        print(f"dftc: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as exc:          # a write that fails after the checks (a full disk, a folder removed)
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"dftc: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        print(f"dftc: error: {one_line(where)}{one_line(exc.strerror or exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("dftc: interrupted; every file written so far is complete", file=sys.stderr)

@@ -8,7 +8,13 @@ detection thresholds (fdi.report) and gives the fault-free post/pre tracking rat
 The runs go through ``batch.simulate_many`` a few at a time (memory stays bounded: a paper
 file records every sample); of each trace only the rows and the figure's window are kept.
 Output: DIR/comparison.csv (one row per variant x joint), DIR/comparison.json (the same rows
-and the scenario name), DIR/comparison.png (comparison_plot.py).
+and the scenario name), DIR/comparison.png (comparison_plot.py: every faulty joint).
+
+Windows are those of metrics.py, per joint: ``tracking_max_transient`` is max |q_d - q| over
+the joint's transient window (a faulty joint: [own onset, own onset + 1 s]; a healthy one:
+[first onset, last onset + 1 s]), ``post_pre_ratio`` is tracking_rmse_post / tracking_rmse_pre,
+and ``post_pre_ratio_fault_free`` is the same ratio of the fault-free twin over the faulty
+run's windows. A value that is not finite (a diverged run) is None, an empty CSV cell.
 """
 from __future__ import annotations
 
@@ -20,8 +26,10 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from .atomic import replacing, write_text
 from .batch import BatchError, simulate_many
-from .metrics import SETTLE_FROM, joint_metrics
+from .metrics import (SETTLE_FROM, joint_metrics, max_abs, own_onsets, post_mask, pre_mask, rms, trace_windows,
+                      transient_mask)
 from .regimes import CONTROLLERS, variant
 from .scenario import OBSERVER_LEVELS, REGIMES, Scenario, ScenarioError
 from .trace import Trace
@@ -29,11 +37,10 @@ from .trace import Trace
 NO_REGIME = "-"                 # the regime column of the baselines (the regime is DFTC's)
 CENTRALIZED_CONTROLLERS = ("computed_torque",)
 CENTRALIZED_OBSERVERS = ("oracle",)
-TRANSIENT_WINDOW = 1.0          # s after the first onset: tracking_max_transient
 FIGURE_OBSERVER = "torque_sensor"
 FIGURE_VARIANTS = (("dftc", "practical"), ("dftc_nocomp", "practical"), ("pid", NO_REGIME),
                    ("computed_torque", NO_REGIME), ("smc", NO_REGIME))
-FIGURE_WINDOW = (-0.5, 2.0)     # s around the first onset
+FIGURE_WINDOW = (-0.5, 2.0)     # s around each faulty joint's own onset
 RUNS_PER_CALL = 8               # runs per simulate_many call (at least; more with more cores) ...
 BYTES_PER_CALL = 1 << 30        # ... as long as their recordings stay within this many bytes
 HEAD = ("controller", "regime", "observer", "decentralized", "joint", "faulty")
@@ -82,11 +89,18 @@ def _finite(x):
 
 def explained_share(err: np.ndarray, z: np.ndarray) -> float | None:
     """Share of ``err`` explained by ``z`` in least squares: 1 - sum((err - beta z)^2) / sum(err^2),
-    beta = sum(err z) / sum(z^2) (0 if z is zero); None if err is zero. In [0, 1]."""
+    beta = sum(err z) / sum(z^2) (0 if z is zero); None if err is zero or either holds a
+    non-finite sample. In [0, 1]; invariant to the scale of either (computed on power-of-two
+    scaled copies, so values near the float limit do not overflow)."""
     err = np.asarray(err, dtype=float)
     z = np.asarray(z, dtype=float)
+    if err.size == 0 or not (np.isfinite(err).all() and np.isfinite(z).all()):
+        return None
+    err = np.ldexp(err, -int(np.frexp(np.max(np.abs(err)))[1]))
+    if z.size:
+        z = np.ldexp(z, -int(np.frexp(np.max(np.abs(z)))[1]))
     ee = float(np.dot(err, err))
-    if not ee > 0.0 or not math.isfinite(ee):
+    if not ee > 0.0:
         return None
     zz = float(np.dot(z, z))
     beta = float(np.dot(err, z)) / zz if zz > 0.0 else 0.0
@@ -95,34 +109,27 @@ def explained_share(err: np.ndarray, z: np.ndarray) -> float | None:
     return min(1.0, max(0.0, share)) if math.isfinite(share) else None
 
 
-def transient(trace: Trace, onset: float, window: float = TRANSIENT_WINDOW) -> list[float | None]:
-    """Per joint, max |q_d - q| over [onset, onset + window] (None without samples there)."""
-    m = (trace.t >= onset) & (trace.t <= onset + window)
-    if not m.any():
-        return [None] * trace.n_joints
-    e = np.abs(trace.q_d[m] - trace.q[m])
-    return [_finite(np.max(e[:, i])) for i in range(trace.n_joints)]
+def transient(trace: Trace) -> list[float | None]:
+    """Per joint, max |q_d - q| over its transient window (metrics.py; None without samples
+    there or when not finite)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        e = trace.q_d - trace.q
+    return [max_abs(e[transient_mask(trace.t, w), i]) for i, w in enumerate(trace_windows(trace))]
 
 
-def post_pre_ratios(trace: Trace, onset: float) -> list[float | None]:
-    """Per joint, RMS(q_d - q) over [onset + 1 s, end] / RMS over [1 s, onset): the windows of
-    metrics.windows for a run whose first fault acts at ``onset``, applied to any run (the
-    fault-free twin's ratio uses the faulty run's windows)."""
+def post_pre_ratios(trace: Trace, windows_of: Trace | None = None) -> list[float | None]:
+    """Per joint, RMS(q_d - q) over its post window / RMS over its pre window (metrics.py), with
+    the windows of ``windows_of`` if given (the fault-free twin over its faulty run's windows)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        e = trace.q_d - trace.q
     t = trace.t
-    pre = (t >= SETTLE_FROM) & (t < onset)
-    post = t >= onset + 1.0
-    e = trace.q_d - trace.q
-    out = []
-    for i in range(trace.n_joints):
-        a = float(np.sqrt(np.mean(np.square(e[post, i])))) if post.any() else None
-        b = float(np.sqrt(np.mean(np.square(e[pre, i])))) if pre.any() else None
-        out.append(_ratio(a, b))
-    return out
+    return [_ratio(rms(e[post_mask(t, w), i]), rms(e[pre_mask(t, w), i]))
+            for i, w in enumerate(trace_windows(trace, windows_of))]
 
 
 def _ratio(a, b):
     a, b = _finite(a), _finite(b)
-    return a / b if a is not None and b is not None and b > 0.0 else None
+    return _finite(a / b) if a is not None and b is not None and b > 0.0 else None
 
 
 def _run_fdi(trace: Trace, twin: Trace, settings: dict) -> list[dict]:
@@ -141,20 +148,21 @@ def rows_of_run(controller: str, regime: str, observer: str, trace: Trace, twin:
                 fdi_settings: dict) -> list[dict]:
     """The rows of one variant (one per joint) from its trace and its fault-free twin's."""
     jm = joint_metrics(trace)
-    free_ratio = post_pre_ratios(twin, min(trace.fault_onsets))
+    free_ratio = post_pre_ratios(twin, windows_of=trace)
     onset = min(trace.fault_onsets)
-    trans = transient(trace, onset)
+    trans = transient(trace)
     fdi = _run_fdi(trace, twin, fdi_settings)
     settled = trace.t >= SETTLE_FROM
     after = trace.t >= onset
-    peak = float(np.max(np.abs(trace.f_a[after]))) if after.any() else 0.0
+    peak = max_abs(trace.f_a[after])
     rows = []
     for i, m in enumerate(jm):
         j = m["joint"]
-        err = trace.f_a_hat[settled, i] - trace.f_a[settled, i]
         false_est = None
-        if not m["faulty"] and after.any() and peak > 0.0:
-            false_est = float(np.max(np.abs(trace.f_a_hat[after, i]))) / peak
+        if not m["faulty"] and after.any() and peak is not None and peak > 0.0:
+            false_est = _ratio(max_abs(trace.f_a_hat[after, i]), peak)
+        with np.errstate(over="ignore", invalid="ignore"):
+            err = trace.f_a_hat[settled, i] - trace.f_a[settled, i]
         row = {"controller": controller, "regime": regime, "observer": observer,
                "decentralized": decentralized(controller, observer), "joint": j, "faulty": m["faulty"]}
         row.update({k: v for k, v in m.items() if k not in ("joint", "faulty")})
@@ -172,18 +180,22 @@ def rows_of_run(controller: str, regime: str, observer: str, trace: Trace, twin:
 
 
 def figure_window(trace: Trace, joint: int, onset: float) -> dict:
-    """The figure's share of one trace: t, q_d - q and u of ``joint`` around the onset (copies)."""
+    """The figure's share of one trace: q_d - q and u of ``joint`` around ``onset``, reduced to
+    comparison_plot.reduce_curve's bins."""
+    from .comparison_plot import reduce_curve
     m = (trace.t >= onset + FIGURE_WINDOW[0]) & (trace.t <= onset + FIGURE_WINDOW[1])
     i = joint - 1
-    return {"t": trace.t[m].copy(), "e": (trace.q_d[m, i] - trace.q[m, i]).copy(), "u": trace.u[m, i].copy(),
-            "completed": bool(trace.completed)}
+    with np.errstate(over="ignore", invalid="ignore"):
+        e = trace.q_d[m, i] - trace.q[m, i]
+    return reduce_curve(trace.t[m], e, trace.u[m, i], trace.completed)
 
 
 # ----------------------------------------------------------------------------- the comparison
 
-def faulty_joint(sc: Scenario) -> int:
-    """The joint of the first fault to act (the first listed among equal onsets)."""
-    return min(sc.faults, key=lambda f: f["onset"])["joint"]
+def faulty_joints(sc: Scenario) -> dict[int, float]:
+    """Each faulty joint and its own earliest onset, in the order the faults act (ties: lower joint)."""
+    own = own_onsets([f["joint"] for f in sc.faults], [f["onset"] for f in sc.faults])
+    return dict(sorted(own.items(), key=lambda item: (item[1], item[0])))
 
 
 def _runs_per_call(sc: Scenario, threads: int | None) -> int:
@@ -198,7 +210,7 @@ def _runs_per_call(sc: Scenario, threads: int | None) -> int:
     return max(2, 2 * (min(want, fit) // 2))      # whole (variant, twin) pairs
 
 
-def _run_chunk(chunk, threads, joint, onset, curves, log) -> list[dict]:
+def _run_chunk(chunk, threads, onsets, curves, log) -> list[dict]:
     """One simulate_many call over (variant, twin) pairs; keeps the rows and the figure's windows
     (the traces, views of one recording buffer, go when this returns)."""
     traces = simulate_many([s for _, v, t in chunk for s in (v, t)], threads)
@@ -209,38 +221,43 @@ def _run_chunk(chunk, threads, joint, onset, curves, log) -> list[dict]:
         if not tr.completed and log:
             log(f"{v_sc.name}: {tr.message}")
         if observer == FIGURE_OBSERVER and (controller, regime) in FIGURE_VARIANTS:
-            curves[(controller, regime)] = figure_window(tr, joint, onset)
+            curves[(controller, regime)] = {j: figure_window(tr, j, o) for j, o in onsets.items()}
     return rows
 
 
-def compare(sc: Scenario, out_dir: str | Path, threads: int | None = None, log=None) -> list[dict]:
-    """Run every variant of ``sc`` and its fault-free twin; write comparison.csv, .json and .png
-    into ``out_dir``; return the rows (one per variant x joint)."""
+def check(sc: Scenario, threads: int | None = None) -> None:
+    """What compare() refuses before it runs or writes anything: a scenario without faults
+    (ScenarioError) and a thread count numba cannot use (BatchError)."""
     if not sc.faults:
         raise ScenarioError("faults: compare needs at least one fault")
     limit = numba.config.NUMBA_NUM_THREADS
     if threads is not None and not 1 <= threads <= limit:
         raise BatchError(f"threads: must be a whole number in [1, {limit}] (the cores numba may use), got {threads}")
+
+
+def compare(sc: Scenario, out_dir: str | Path, threads: int | None = None, log=None) -> list[dict]:
+    """Run every variant of ``sc`` and its fault-free twin; write comparison.csv, .json and .png
+    into ``out_dir``; return the rows (one per variant x joint)."""
+    check(sc, threads)
     out = Path(out_dir)
     plan = variants()
     pairs = [(v, variant_of(sc, *v), variant_of(sc, *v, faults=False)) for v in plan]
     per_call = _runs_per_call(sc, threads)
-    joint = faulty_joint(sc)
-    onset = min(f["onset"] for f in sc.faults)
+    onsets = faulty_joints(sc)
     rows: list[dict] = []
     curves: dict[tuple, dict] = {}
     for start in range(0, len(pairs), per_call // 2):
         chunk = pairs[start:start + per_call // 2]
         if log:
             log(f"{sc.name}: variants {start + 1}-{start + len(chunk)} of {len(pairs)} ...")
-        rows += _run_chunk(chunk, threads, joint, onset, curves, log)
+        rows += _run_chunk(chunk, threads, onsets, curves, log)
     out.mkdir(parents=True, exist_ok=True)
     write_rows(rows, out / "comparison.csv")
-    (out / "comparison.json").write_text(json.dumps({"scenario": sc.name, "rows": rows}, indent=2) + "\n",
-                                         encoding="utf-8")
+    write_text(out / "comparison.json", json.dumps({"scenario": sc.name, "rows": rows}, indent=2) + "\n")
     from .comparison_plot import plot_comparison
-    plot_comparison([(_label(c, r), curves[(c, r)]) for c, r in FIGURE_VARIANTS if (c, r) in curves],
-                    sc.name, joint, onset, FIGURE_OBSERVER, out / "comparison.png")
+    with replacing(out / "comparison.png") as tmp:
+        plot_comparison([(_label(c, r), curves[(c, r)]) for c, r in FIGURE_VARIANTS if (c, r) in curves],
+                        sc.name, onsets, FIGURE_OBSERVER, tmp)
     return rows
 
 
@@ -259,9 +276,9 @@ def _cell(v) -> str:
 
 
 def write_rows(rows: list[dict], path: str | Path) -> None:
-    """The rows as CSV, every float at full precision, None as an empty cell."""
+    """The rows as CSV, every float at full precision, None as an empty cell (written atomically)."""
     cols = list(rows[0])
-    with open(path, "w", encoding="utf-8", newline="") as fh:
+    with replacing(path) as tmp, open(tmp, "w", encoding="utf-8", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(cols)
         for r in rows:

@@ -3,13 +3,14 @@
 Each scenario of SCENARIOS goes through compare.compare into DIR/<scenario>/. The document is
 generated from the rows alone (``document``): every number in it is a row's value or computed
 from rows, and the goals and the closing advice are evaluated on them, so both stay true when
-the numbers change.
+the numbers change. Every faulty joint of a scenario is judged, each over its own windows
+(metrics.py); a scenario with several faulty joints counts as one case per faulty joint.
 """
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
+from . import atomic
 from .compare import NO_REGIME, compare, variants
 from .regimes import PRACTICAL
 from .scenario import PAPER, Scenario, shipped
@@ -47,16 +48,15 @@ def evaluate(out_dir: str | Path, docs_dir: str | Path | None = None, threads: i
     out.mkdir(parents=True, exist_ok=True)
     if swept:
         write_rows(swept, out / "regime_sweep.csv")
-    (out / "EVALUATION.md").write_text(document(results, info, lambda n: f"{n}/comparison.png", swept),
-                                       encoding="utf-8")
+    atomic.write_text(out / "EVALUATION.md", document(results, info, lambda n: f"{n}/comparison.png", swept))
     if docs_dir is not None:
         docs = Path(docs_dir)
         figs = docs / "figures" / "evaluation"
         figs.mkdir(parents=True, exist_ok=True)
         for name in results:
-            shutil.copy(out / name / "comparison.png", figs / f"{name}.png")
-        (docs / "EVALUATION.md").write_text(document(results, info, lambda n: f"figures/evaluation/{n}.png",
-                                                     swept), encoding="utf-8")
+            atomic.copy(out / name / "comparison.png", figs / f"{name}.png")
+        atomic.write_text(docs / "EVALUATION.md", document(results, info, lambda n: f"figures/evaluation/{n}.png",
+                                                            swept))
     return results
 
 
@@ -78,13 +78,32 @@ def _f(x, spec=".3g") -> str:
     return format(x, spec)
 
 
+def _own_onsets(rows: list[dict]) -> dict[int, float]:
+    """Each faulty joint's own onset (the fault_onset of its rows)."""
+    onset: dict[int, float] = {}
+    for r in rows:
+        if r["faulty"]:
+            o = r["fault_onset"] if r["fault_onset"] is not None else float("inf")
+            onset[r["joint"]] = min(o, onset.get(r["joint"], o))
+    return onset
+
+
+def faulty_joints(rows: list[dict]) -> list[int]:
+    """The faulty joints, in the order their faults act (earliest fault_onset; ties: lower joint)."""
+    onset = _own_onsets(rows)
+    return sorted(onset, key=lambda j: (onset[j], j))
+
+
 def first_faulty_joint(rows: list[dict]) -> int | None:
     """The joint of the first fault (earliest fault_onset, lowest joint among equal onsets)."""
-    faulty = [r for r in rows if r["faulty"]]
-    if not faulty:
-        return None
-    r = min(faulty, key=lambda r: (r["fault_onset"] if r["fault_onset"] is not None else float("inf"), r["joint"]))
-    return r["joint"]
+    js = faulty_joints(rows)
+    return js[0] if js else None
+
+
+def first_onset_joints(rows: list[dict]) -> list[int]:
+    """The faulty joints whose fault acts first (several when onsets are equal)."""
+    onset = _own_onsets(rows)
+    return [j for j in faulty_joints(rows) if onset[j] == min(onset.values())]
 
 
 def pick(rows: list[dict], controller: str, regime: str, observer: str, joint: int | None = None) -> list[dict]:
@@ -125,51 +144,60 @@ def _le(x, bound) -> bool:
 def goals(results: dict[str, list[dict]]) -> list[dict]:
     """The evaluation's goals on the paper configurations, each with its measured value and met.
 
-    (1) torque_sensor, dftc in both regimes: faulty joint's fault_estimate_nrmse <= NRMSE_GOAL and
-        fault_settling_time <= SETTLING_GOAL, healthy joints' largest false_estimate_ratio below
-        FALSE_ESTIMATE_GOAL. (2) FDI at torque_sensor, dftc in both regimes: detection_delay <=
-        DETECTION_GOAL, isolated_joint = the faulty joint, false_alarms = 0. (3) practical regime at
-        torque_sensor: dftc's tracking_max_transient <= TRANSIENT_FACTOR x dftc_nocomp's on the faulty
-        joint, and dftc practical's torque_tv below dftc paper's. A missing value is not met.
+    Per faulty joint where a goal names one. (1) torque_sensor, dftc in both regimes: each faulty
+    joint's fault_estimate_nrmse <= NRMSE_GOAL and fault_settling_time <= SETTLING_GOAL, the healthy
+    joints' largest false_estimate_ratio below FALSE_ESTIMATE_GOAL (if the arm has healthy joints).
+    (2) FDI at torque_sensor, dftc in both regimes: each faulty joint's detection_delay <=
+    DETECTION_GOAL, isolated_joint = the joint of the first fault (any of them among equal
+    onsets), false_alarms = 0. (3) practical regime at torque_sensor: each faulty joint's
+    tracking_max_transient <= TRANSIENT_FACTOR x dftc_nocomp's, and dftc practical's torque_tv
+    below dftc paper's. A missing value is not met.
     """
     out = []
     for name in _paper(results):
         rows = results[name]
-        j = first_faulty_joint(rows)
+        joints = faulty_joints(rows)
         for regime in ("paper", "practical"):
             var = f"dftc {regime}, torque_sensor"
-            fr = _one(rows, "dftc", regime, "torque_sensor", j)
-            nrmse, settle = _value(fr, "fault_estimate_nrmse"), _value(fr, "fault_settling_time")
-            out.append(_goal(1, name, var, f"joint {j}: fault_estimate_nrmse ≤ {NRMSE_GOAL:g}", nrmse,
-                             _le(nrmse, NRMSE_GOAL)))
-            out.append(_goal(1, name, var, f"joint {j}: fault_settling_time ≤ {SETTLING_GOAL:g} s", settle,
-                             _le(settle, SETTLING_GOAL)))
+            for j in joints:
+                fr = _one(rows, "dftc", regime, "torque_sensor", j)
+                nrmse, settle = _value(fr, "fault_estimate_nrmse"), _value(fr, "fault_settling_time")
+                out.append(_goal(1, name, var, f"joint {j}: fault_estimate_nrmse ≤ {NRMSE_GOAL:g}", nrmse,
+                                 _le(nrmse, NRMSE_GOAL)))
+                out.append(_goal(1, name, var, f"joint {j}: fault_settling_time ≤ {SETTLING_GOAL:g} s", settle,
+                                 _le(settle, SETTLING_GOAL)))
             healthy = [r for r in pick(rows, "dftc", regime, "torque_sensor") if not r["faulty"]]
             ratios = [r["false_estimate_ratio"] for r in healthy]
-            worst = None if not ratios or any(x is None for x in ratios) else max(ratios)
-            out.append(_goal(1, name, var, "healthy joints: max false_estimate_ratio < "
-                                           f"{FALSE_ESTIMATE_GOAL:g}", worst,
-                             worst is not None and worst < FALSE_ESTIMATE_GOAL))
+            worst = None if any(x is None for x in ratios) else max(ratios, default=None)
+            if healthy:                                 # an arm whose every joint is faulty has none
+                out.append(_goal(1, name, var, "healthy joints: max false_estimate_ratio < "
+                                               f"{FALSE_ESTIMATE_GOAL:g}", worst,
+                                 worst is not None and worst < FALSE_ESTIMATE_GOAL))
+        first = first_onset_joints(rows)
         for regime in ("paper", "practical"):
             var = f"dftc {regime}, torque_sensor"
-            fr = _one(rows, "dftc", regime, "torque_sensor", j)
-            delay, iso, fa = _value(fr, "detection_delay"), _value(fr, "isolated_joint"), _value(fr, "false_alarms")
-            out.append(_goal(2, name, var, f"detection_delay ≤ {DETECTION_GOAL:g} s", delay,
-                             _le(delay, DETECTION_GOAL)))
-            out.append(_goal(2, name, var, f"isolated_joint = {j}", iso, iso == j))
+            for j in joints:
+                delay = _value(_one(rows, "dftc", regime, "torque_sensor", j), "detection_delay")
+                out.append(_goal(2, name, var, (f"joint {j}: " if len(joints) > 1 else "") +
+                                 f"detection_delay ≤ {DETECTION_GOAL:g} s", delay, _le(delay, DETECTION_GOAL)))
+            fr = _one(rows, "dftc", regime, "torque_sensor", joints[0]) if joints else None
+            iso, fa = _value(fr, "isolated_joint"), _value(fr, "false_alarms")
+            want = f"= {first[0]}" if len(first) == 1 else "in {" + ", ".join(map(str, first)) + "}"
+            out.append(_goal(2, name, var, f"isolated_joint {want}", iso, iso in first))
             out.append(_goal(2, name, var, "false_alarms = 0", fa, fa == 0))
-        comp = _one(rows, "dftc", "practical", "torque_sensor", j)
-        nocomp = _one(rows, "dftc_nocomp", "practical", "torque_sensor", j)
-        paper = _one(rows, "dftc", "paper", "torque_sensor", j)
-        a, b = _value(comp, "tracking_max_transient"), _value(nocomp, "tracking_max_transient")
-        ratio = a / b if a is not None and b else None
-        out.append(_goal(3, name, "dftc / dftc_nocomp, practical, torque_sensor",
-                         f"joint {j}: tracking_max_transient ratio ≤ 1/{1 / TRANSIENT_FACTOR:g}", ratio,
-                         _le(ratio, TRANSIENT_FACTOR)))
-        a, b = _value(comp, "torque_tv"), _value(paper, "torque_tv")
-        ratio = a / b if a is not None and b else None
-        out.append(_goal(3, name, "dftc practical / dftc paper, torque_sensor",
-                         f"joint {j}: torque_tv ratio < 1", ratio, ratio is not None and ratio < 1.0))
+        for j in joints:
+            comp = _one(rows, "dftc", "practical", "torque_sensor", j)
+            nocomp = _one(rows, "dftc_nocomp", "practical", "torque_sensor", j)
+            paper = _one(rows, "dftc", "paper", "torque_sensor", j)
+            a, b = _value(comp, "tracking_max_transient"), _value(nocomp, "tracking_max_transient")
+            ratio = a / b if a is not None and b else None
+            out.append(_goal(3, name, "dftc / dftc_nocomp, practical, torque_sensor",
+                             f"joint {j}: tracking_max_transient ratio ≤ 1/{1 / TRANSIENT_FACTOR:g}", ratio,
+                             _le(ratio, TRANSIENT_FACTOR)))
+            a, b = _value(comp, "torque_tv"), _value(paper, "torque_tv")
+            ratio = a / b if a is not None and b else None
+            out.append(_goal(3, name, "dftc practical / dftc paper, torque_sensor",
+                             f"joint {j}: torque_tv ratio < 1", ratio, ratio is not None and ratio < 1.0))
     return out
 
 
@@ -232,14 +260,19 @@ def _what_is_compared(info: dict) -> list[str]:
         f"{len(variants())} variants also runs without its faults (the fault-free twin): it sets the "
         "detection thresholds (fdi.py) and the fault-free column `post_pre_ratio_fault_free`.",
         "",
+        "Windows, per joint (dftc/metrics.py): pre = [1 s, first onset); a faulty joint's transient window is "
+        "[own onset, own onset + 1 s] and its post window [own onset + 1 s, end]; a healthy joint's are "
+        "[first onset, last onset + 1 s] and [last onset + 1 s, end] (with one fault both are the faulty "
+        "joint's). The fault-free twin is judged over the faulty run's windows.",
+        "",
         "Columns (all in DIR/<scenario>/comparison.csv, one row per variant and joint): `tracking_max_transient` "
-        "max |q_d − q| over [first onset, first onset + 1 s]; `tracking_rmse_post` over [onset + 1 s, end]; "
+        "max |q_d − q| over the transient window; `tracking_rmse_post` over the post window; "
         "`torque_tv` total variation of u per second; `fault_estimate_nrmse` RMS(f̂ − f) / RMS(f) over the post "
         "window; `fault_settling_time` until |f̂ − f| stays within 5 % of max|f|; `detection_delay`, "
         "`isolated_joint`, `false_alarms` from the residual |low-passed f̂| against the fault-free twin's "
         "thresholds; `post_pre_ratio` RMSE post / RMSE pre; `coupling_explained` the share of the squared "
         "estimate error f̂ − f (t ≥ 1 s) that a least-squares multiple of the coupling torque Z explains; "
-        "`false_estimate_ratio` a healthy joint's max |f̂| after the onset / the run's max |f|. — marks a value "
+        "`false_estimate_ratio` a healthy joint's max |f̂| after the first onset / the run's max |f|. — marks a value "
         "that does not exist (a metric of healthy joints only, a settling that never happens, no detection).",
         "",
     ]
@@ -275,7 +308,7 @@ def _scenario_lines(name, rows, info, image) -> list[str]:
                      *([str(r["joint"])] if several else []), *(_f(r[c]) for c in SCENARIO_COLUMNS)])
     j = first_faulty_joint(rows)
     lines += [f"Faulty joint{'s' if several else ' ' + str(j)}:", ""] + _table(head, body) + [""]
-    lines += [f"![{name}: faulty joint under each controller]({image(name)})", ""]
+    lines += [f"![{name}: faulty joint{'s' if several else ''} under each controller]({image(name)})", ""]
     return lines
 
 
@@ -370,11 +403,14 @@ def _independence_lines(results) -> list[str]:
     return lines
 
 
-def _faulty_rows(results) -> dict[str, list[dict]]:
+def _faulty_rows(results) -> dict[str, tuple[str, int, list[dict]]]:
+    """The cases of the advice: one per faulty joint of each scenario, named by the scenario (and
+    ``joint j`` where it has several) -> (scenario, joint, that joint's rows of every variant)."""
     out = {}
     for name, rows in results.items():
-        j = first_faulty_joint(rows)
-        out[name] = [r for r in rows if r["joint"] == j]
+        joints = faulty_joints(rows)
+        for j in joints:
+            out[name if len(joints) == 1 else f"{name} joint {j}"] = (name, j, [r for r in rows if r["joint"] == j])
     return out
 
 
@@ -384,13 +420,18 @@ def _best(rows, key, keep=lambda r: True) -> dict | None:
 
 
 def advice(results: dict[str, list[dict]]) -> list[str]:
-    """The sentences of "Choosing a controller for a modular arm", each computed from the rows."""
-    fr = _faulty_rows(results)
+    """The sentences of "Choosing a controller for a modular arm", each computed from the rows, over
+    one case per faulty joint (per scenario where each has one faulty joint)."""
+    cases = _faulty_rows(results)
+    fr = {name: rows for name, (_, _, rows) in cases.items()}
+    joint_of = {name: j for name, (_, j, _) in cases.items()}
+    first_of = {name: first_onset_joints(results[sc]) for name, (sc, _, _) in cases.items()}
     names = list(fr)
     n = len(names)
     out = []
     if not n:
         return out
+    what_n = "scenarios" if n == len(results) else "faulty joints"
     # 1. the smallest transient, decentralized and centralized
     parts, ct_better, ct_total = [], 0, 0
     for name in names:
@@ -413,10 +454,10 @@ def advice(results: dict[str, list[dict]]) -> list[str]:
             beaten += d["tracking_max_transient"] < b["tracking_max_transient"]
     if tot:
         out.append(f"The best dftc variant has a smaller faulty-joint transient than the best baseline (pid, smc, "
-                   f"computed_torque, any observer level) on {beaten} of {tot} scenarios.")
+                   f"computed_torque, any observer level) on {beaten} of {tot} {what_n}.")
     if ct_total:
         out.append(f"Centralized computed torque, which needs the whole arm's model and every joint's state, has a "
-                   f"smaller transient than that on {ct_better} of {ct_total} scenarios.")
+                   f"smaller transient than that on {ct_better} of {ct_total} {what_n}.")
     # 2. mean rank of the decentralized variants, with and without a torque sensor
     for observer, what in (("torque_sensor", "with a joint torque sensor in each module"),
                            ("local", "without torque sensors (local observer)")):
@@ -429,13 +470,13 @@ def advice(results: dict[str, list[dict]]) -> list[str]:
         full = {lab: sum(v) / len(v) for lab, v in ranks.items() if len(v) == n}
         if full:
             lab = min(full, key=full.get)
-            out.append(f"Ranked by faulty-joint transient on each of the {n} scenarios, the best mean rank {what} "
+            out.append(f"Ranked by faulty-joint transient on each of the {n} {what_n}, the best mean rank {what} "
                        f"is {lab} (mean rank {full[lab]:.3g} of {len(full)}).")
     # the observer level under the same controller
     for regime in ("practical", "paper"):
         smaller, tot = 0, 0
         for name in names:
-            j = first_faulty_joint(results[name])
+            j = joint_of[name]
             a = _value(_one(fr[name], "dftc", regime, "local", j), "tracking_max_transient")
             b = _value(_one(fr[name], "dftc", regime, "torque_sensor", j), "tracking_max_transient")
             if a is not None and b is not None:
@@ -443,7 +484,7 @@ def advice(results: dict[str, list[dict]]) -> list[str]:
                 smaller += a < b
         if tot:
             out.append(f"dftc {regime}'s faulty-joint transient is smaller with the local observer than with the "
-                       f"torque sensor on {smaller} of {tot} scenarios.")
+                       f"torque sensor on {smaller} of {tot} {what_n}.")
     # 3. compensation
     counts: dict[str, list[int]] = {}
     for name in names:
@@ -480,15 +521,15 @@ def advice(results: dict[str, list[dict]]) -> list[str]:
     # 5. the regimes
     lower, total, factors = 0, 0, []
     for name in names:
-        p = _one(fr[name], "dftc", "paper", "torque_sensor", first_faulty_joint(results[name]))
-        q = _one(fr[name], "dftc", "practical", "torque_sensor", first_faulty_joint(results[name]))
+        p = _one(fr[name], "dftc", "paper", "torque_sensor", joint_of[name])
+        q = _one(fr[name], "dftc", "practical", "torque_sensor", joint_of[name])
         if p and q and p["torque_tv"] and q["torque_tv"] is not None:
             total += 1
             lower += q["torque_tv"] < p["torque_tv"]
             factors.append(p["torque_tv"] / q["torque_tv"] if q["torque_tv"] > 0 else float("inf"))
     if total:
         s = f"The practical regime gives dftc a lower faulty-joint torque variation than the paper regime on {lower} " \
-            f"of {total} scenarios (torque_sensor level"
+            f"of {total} {what_n} (torque_sensor level"
         if factors and all(f < float("inf") for f in factors):
             s += (f"; paper / practical {min(factors):.3g}" if len(factors) == 1 else
                   f"; paper / practical between {min(factors):.3g} and {max(factors):.3g}")
@@ -497,17 +538,18 @@ def advice(results: dict[str, list[dict]]) -> list[str]:
     for observer in ("torque_sensor", "local"):
         ok, tot = 0, 0
         for name in names:
-            j = first_faulty_joint(results[name])
+            j = joint_of[name]
             r = _one(fr[name], "dftc", "practical", observer, j)
             if r is None:
                 continue
             tot += 1
-            ok += _le(r["detection_delay"], DETECTION_GOAL) and r["isolated_joint"] == j and r["false_alarms"] == 0
+            ok += (_le(r["detection_delay"], DETECTION_GOAL) and r["isolated_joint"] in first_of[name]
+                   and r["false_alarms"] == 0)
         if tot:
             out.append(f"Detection within {DETECTION_GOAL:g} s on the right joint without false alarms (dftc "
-                       f"practical, {observer}): {ok} of {tot} scenarios.")
+                       f"practical, {observer}): {ok} of {tot} {what_n}.")
     # 7. divergence
-    bad = sorted({(name, _label(r)) for name in names for r in results[name] if not r["completed"]})
+    bad = sorted({(name, _label(r)) for name in results for r in results[name] if not r["completed"]})
     if bad:
         out.append("Diverged: " + "; ".join(f"{name}: {lab}" for name, lab in bad) + ".")
     return out

@@ -7,11 +7,14 @@ smoothed by a first-order low-pass filter of time constant ``fdi.filter``
 value: |r_i(t)|. The threshold of joint i is learned from a fault-free run of
 the same scenario: ``fdi.margin`` times the largest residual of that run from
 ``fdi.arm_after`` on, but never below ``fdi.floor``. An alarm on joint i is
-residual_i(t) > threshold_i, counted only from ``fdi.arm_after`` on (the start
-transient is ignored). The joint whose alarm comes first at or after the run's
-first fault onset is the isolated (faulty) joint. Alarm episodes (rising edges)
-on a healthy joint, or on a faulty joint before its own fault onset, are false
-alarms.
+residual_i(t) > threshold_i (strictly; a NaN residual, a diverged estimate, is an
+alarm too), counted only from ``fdi.arm_after`` on (the start transient is
+ignored). Each faulty joint is judged at its own earliest onset (metrics.py's
+windows): its detection delay is measured from it, and its alarm episodes that
+start before it are false. The joint whose alarm comes first at or after the
+run's first fault onset is the isolated (faulty) joint. Alarm episodes (rising
+edges) on a healthy joint, or on a faulty joint before its own fault onset, are
+false alarms.
 
 All times are those of trace.t, i.e. of the recorded samples: detection times
 and delays are resolved to the record period (trace.record_period), not to the
@@ -22,15 +25,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.signal import lfilter
 
+from .metrics import own_onsets
 from .trace import Trace
-
-
-def _own_onsets(trace: Trace) -> dict[int, float]:
-    """Earliest fault onset of each faulty joint (1-based joint -> onset, s)."""
-    out: dict[int, float] = {}
-    for j, onset in zip(trace.fault_joints, trace.fault_onsets):
-        out[int(j)] = min(float(onset), out.get(int(j), np.inf))
-    return out
 
 
 def residual(trace: Trace, filter_s: float) -> np.ndarray:
@@ -62,8 +58,9 @@ def residual(trace: Trace, filter_s: float) -> np.ndarray:
         alpha = -np.expm1(-dt / filter_s)
         r = np.empty_like(x)
         r[0] = x[0]
-        for k in range(1, x.shape[0]):
-            r[k] = r[k - 1] + alpha[k - 1] * (x[k] - r[k - 1])
+        with np.errstate(over="ignore", invalid="ignore"):     # a diverged estimate stays non-finite
+            for k in range(1, x.shape[0]):
+                r[k] = r[k - 1] + alpha[k - 1] * (x[k] - r[k - 1])
     return np.abs(r)
 
 
@@ -84,20 +81,22 @@ def thresholds(fault_free: Trace, settings: dict) -> np.ndarray:
         raise ValueError(f"fdi.arm_after = {arm_after} s: the fault-free trace has no sample at or after it "
                          f"(it ends at {end} s)")
     r = residual(fault_free, float(settings["filter"]))[counted]
-    if not np.all(np.isfinite(r)):
+    with np.errstate(over="ignore"):
+        thr = np.maximum(float(settings["margin"]) * r.max(axis=0), float(settings["floor"]))
+    if not (np.all(np.isfinite(r)) and np.all(np.isfinite(thr))):
         raise ValueError("fdi: the fault-free trace's residual is not finite after fdi.arm_after "
                          "(did the fault-free run diverge?)")
-    return np.maximum(float(settings["margin"]) * r.max(axis=0), float(settings["floor"]))
+    return thr
 
 
 def detect(trace: Trace, thr: np.ndarray, settings: dict) -> dict:
     """Alarms, detection delays, isolation and false alarms of one run against thresholds ``thr``.
 
-    alarm_i(t) = residual_i(t) > thr_i, counted for t >= ``settings["arm_after"]``
-    only. Per joint (1-based): ``first_alarm`` (time of the first counted alarm,
-    s, or None) and ``detection_delay`` (faulty joints only: first alarm at or
-    after the joint's earliest onset minus that onset; None if never, and None
-    for healthy joints). ``isolated_joint``: the joint whose first alarm at or
+    alarm_i(t) = residual_i(t) > thr_i (or residual_i(t) NaN), counted for t >=
+    ``settings["arm_after"]`` only. Per joint (1-based): ``first_alarm`` (time of
+    the first counted alarm, s, or None) and ``detection_delay`` (faulty joints
+    only: first alarm at or after the joint's earliest onset minus that onset;
+    None if never, and None for healthy joints). ``isolated_joint``: the joint whose first alarm at or
     after the run's first onset is earliest (ties -> lowest joint number; None
     without a fault or without such an alarm). ``false_alarms``: alarm episodes
     (rising edges; an alarm already on at the first counted sample is one
@@ -111,12 +110,13 @@ def detect(trace: Trace, thr: np.ndarray, settings: dict) -> dict:
     if thr.shape != (n,):
         raise ValueError(f"fdi: {thr.size} thresholds for a trace with {n} joints")
     counted = t >= float(settings["arm_after"])
-    alarm = (residual(trace, float(settings["filter"])) > thr) & counted[:, None]
+    r = residual(trace, float(settings["filter"]))
+    alarm = ((r > thr) | np.isnan(r)) & counted[:, None]
     before = np.zeros_like(alarm)
     before[1:] = alarm[:-1]
     rising = alarm & ~before
 
-    onsets = _own_onsets(trace)
+    onsets = own_onsets(trace.fault_joints, trace.fault_onsets)
     first_onset = min(trace.fault_onsets) if trace.fault_onsets else None
     joints, false_alarms = [], 0
     best_time, isolated = np.inf, None

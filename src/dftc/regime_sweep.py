@@ -44,11 +44,10 @@ def sweep(threads: int | None = None, names=PAPER, log=None) -> list[dict]:
         traces = simulate_many(runs, threads)
         for k, (label, changes) in enumerate(PRESETS):
             tr, tn = traces[2 * k], traces[2 * k + 1]
-            onset = min(tr.fault_onsets)
             j = min(runs[2 * k].faults, key=lambda f: f["onset"])["joint"] - 1
-            a, b = transient(tr, onset)[j], transient(tn, onset)[j]
+            a, b = transient(tr)[j], transient(tn)[j]
             m = joint_metrics(tr)
-            healthy = [x["tracking_rmse_post"] for x in m if not x["faulty"]]
+            healthy = [x["tracking_rmse_post"] for x in m if not x["faulty"] and x["tracking_rmse_post"] is not None]
             rows.append({"scenario": name, "preset": label,
                          "gains": "as written" if changes is None else
                          ", ".join(f"{key} = {v:g}" for key, v in {**PRACTICAL, **changes}.items()),

@@ -74,7 +74,7 @@ def step_check(sc: Scenario, perturbation: float = 1e-9) -> dict:
 @dataclass
 class Reproduction:
     metrics: dict        # scenario name -> metrics
-    fault_free: dict     # scenario name -> metrics of its fault-free twin
+    fault_free: dict     # scenario name -> metrics of its fault-free twin over the faulty run's windows
     scenarios: dict      # scenario name -> Scenario
     step: dict           # scenario name -> step_check result
 
@@ -95,7 +95,8 @@ def reproduce(out_dir: str | Path, figures: bool = True, check_step: bool = True
         log(f"running {name} without its fault ...")
         twin = simulate(fault_free(sc))
         res.metrics[name] = write_run(tr, out, figures, fault_free=twin, fdi_settings=sc.fdi)
-        res.fault_free[name] = write_run(twin, out, figures=False)
+        write_run(twin, out, figures=False)
+        res.fault_free[name] = json_safe(run_metrics(twin, windows_of=tr))
         if check_step:
             log(f"step check for {name} (dt halved) ...")
             res.step[name] = step_check(sc)

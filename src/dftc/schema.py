@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from typing import Any, Callable
 
 ROBOT_MODELS = {"config_a": 2, "config_a_chain": 2, "config_b": 4}
@@ -29,6 +30,7 @@ MAX_TERMS = 64                  # cos or sin terms of one joint's trajectory
 MAX_STEPS = 200_000_000         # plant steps of one run
 MAX_MAGNITUDE = 1e12            # any number without a tighter range
 INT64 = 2 ** 63                 # TOML integers are 64-bit
+_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
 
 
 class ScenarioError(ValueError):
@@ -59,8 +61,9 @@ def check_tree(raw: Any) -> None:
             raise ScenarioError(f"{path}: nested deeper than {MAX_DEPTH} levels")
         if isinstance(v, dict):
             for k, x in v.items():
-                if not isinstance(k, str):
-                    raise ScenarioError(f"{path or 'scenario'}: keys must be strings, got {show(k)}")
+                if not isinstance(k, str) or not _KEY.fullmatch(k):
+                    raise ScenarioError(f"{path or 'scenario'}: {show(k)} is not a field name "
+                                        "(ASCII letters, digits and '_')")
                 stack.append((f"{path}.{k}" if path else k, x, depth + 1))
         elif isinstance(v, list):
             stack.extend((f"{path}[{i}]", x, depth + 1) for i, x in enumerate(v))
