@@ -235,14 +235,6 @@ def test_aba_against_pinocchio_and_crba(n, armature):
         assert relerr(tau, u) <= RTOL
 
 
-def test_forward_dynamics_rejects_a_non_finite_configuration():
-    A = random_chain(3, seed=3).arrays()
-    work = np.zeros(workspace_size(3))
-    q = np.array([0.1, np.nan, 0.3])
-    with pytest.raises(ValueError, match="not positive definite"):
-        forward_dynamics(*A, q, np.zeros(3), np.zeros(3), np.empty(3), work)
-
-
 def test_armature_enters_the_diagonal_of_the_mass_matrix():
     chain = with_armature(random_chain(5, seed=5), seed=9)
     bare = Chain(

@@ -1,4 +1,7 @@
 
+import warnings
+from pathlib import Path
+
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
@@ -131,12 +134,16 @@ def check_pngs(paths, out_dir):
         assert img[..., :3].std() > 0.05                    # not a blank canvas
 
 
-def test_plot_run_writes_three_pngs(tmp_path):
+def test_plot_run_writes_three_pngs(tmp_path, monkeypatch):
     import matplotlib.pyplot as plt
     before = len(plt.get_fignums())
     tr = make_trace()
     out = tmp_path / "figs"
+    seen = spy_figures(monkeypatch)
     paths = plot_run(tr, out)
+    assert [s["axes"] for s in seen] == [1, 2, 4]        # a small arm: every joint, nothing left out
+    for s in seen:
+        assert "shown" not in s["header"] and "beyond" not in s["header"] and "marked" not in s["header"]
     check_pngs(paths, out)
     assert len(plt.get_fignums()) == before                  # every figure closed
     h_fault = mpimg.imread(paths[0]).shape[0]                # 1 faulty joint -> 1 row
@@ -169,3 +176,111 @@ def test_plot_run_empty_incomplete_trace(tmp_path):
 def test_plot_run_on_long_trace(tmp_path):
     tr = make_trace(n_samples=200_000, n_joints=4, faults=((1, 8.0), (3, 12.0)))
     check_pngs(plot_run(tr, tmp_path), tmp_path)
+
+
+# --------------------------------------------------------------------------- bounded, whatever the trace holds
+
+def spy_figures(monkeypatch, write=True):
+    """What each saved figure holds, read just before it is written (or instead, without
+    ``write``): its grid, per axes the onset lines' times, every line's y data and the y limits,
+    and the header texts."""
+    from matplotlib.figure import Figure
+    seen = []
+    save = Figure.savefig
+
+    def spy(fig, path, *args, **kwargs):
+        axes = fig.axes
+        seen.append({
+            "name": Path(path).name,
+            "axes": len(axes),
+            "onsets": [[ln.get_xdata()[0] for ln in ax.lines if ln.get_linestyle() == ":"] for ax in axes],
+            "ydata": [np.asarray(ln.get_ydata(), dtype=float) for ax in axes for ln in ax.lines
+                      if ln.get_linestyle() != ":"],
+            "ylim": [ax.get_ylim() for ax in axes],
+            "header": "\n".join([fig.get_suptitle()] + [t.get_text() for t in fig.texts]),
+        })
+        if write:
+            save(fig, path, *args, **kwargs)
+    monkeypatch.setattr(Figure, "savefig", spy)
+    return seen
+
+
+def test_figures_of_many_joints_and_faults_are_bounded(tmp_path, monkeypatch):
+    """64 joints and 111 fault onsets: at most MAX_ROWS rows per figure (the faulty joints first,
+    by first onset), at most MAX_ONSETS onset lines per plot (its own joint's first), and the
+    header says what is left out."""
+    faults = ([(60, 0.201 + 0.01 * k) for k in range(100)] + [(61, 0.3)]
+              + [(j, 0.5 + 0.01 * (j - 10)) for j in range(10, 20)])
+    tr = make_trace(n_samples=2000, n_joints=64, dt=1e-3, faults=faults)
+    seen = spy_figures(monkeypatch, write=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        plot_run(tr, tmp_path)
+    assert [s["name"] for s in seen] == list(plots.FILENAMES)
+    fault_fig, tracking, errors = seen
+    assert (fault_fig["axes"], tracking["axes"], errors["axes"]) == (8, 8, 16)
+    assert plots.MAX_ROWS == 8
+    assert "faulty joints shown: 10-15, 60, 61 of 12" in fault_fig["header"]
+    for fig in (tracking, errors):
+        assert "joints shown: 10-15, 60, 61 of 64 (the faulty ones first" in fig["header"]
+        assert "every joint is in trace.npz" in fig["header"]
+        assert "at most 10 fault onsets marked per plot (111 in all)" in fig["header"]
+        assert max(len(o) for o in fig["onsets"]) == plots.MAX_ONSETS
+    # the row of joint 60 (7th) marks its own first ten onsets; the row of joint 10 (1st) its own
+    # onset and the nine earliest others
+    np.testing.assert_allclose(sorted(tracking["onsets"][6]), 0.201 + 0.01 * np.arange(10))
+    np.testing.assert_allclose(sorted(tracking["onsets"][0]), [0.201, 0.211, 0.221, 0.231, 0.241, 0.251,
+                                                                0.261, 0.271, 0.281, 0.5])
+    np.testing.assert_allclose(sorted(fault_fig["onsets"][6]), 0.201 + 0.01 * np.arange(10))
+    assert fault_fig["onsets"][7] == [0.3]
+
+
+@pytest.mark.parametrize("value", [1e308, np.inf, np.nan])
+def test_figures_of_huge_and_non_finite_values(value, tmp_path, monkeypatch):
+    """A diverged run's last samples (1e308, inf, NaN, of both signs in one plot) draw without an
+    exception or a warning, off-scale values just past the others so that they keep their scale,
+    and the header counts them."""
+    tr = make_trace(n_samples=2000, faults=((1, 0.05),), completed=False,
+                    message="diverged at t = 0.2000 s on joint 1 (its state is not finite after a plant step)")
+    for key in ("q", "u", "f_a", "f_a_hat"):
+        tr.signals[key][-3:, 0] = value
+    tr.signals["u"][-5, 0] = -value                  # both signs in one plot: a span past the float range
+    tr.signals["u"][:, 1] = np.nan                   # a signal with no number at all
+    seen = spy_figures(monkeypatch)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        paths = plot_run(tr, tmp_path)
+    check_pngs(paths, tmp_path)
+    for fig in seen:
+        for y in fig["ydata"]:
+            assert np.all(np.isnan(y) | (np.abs(y) <= 20.0))      # the synthetic signals stay within +-8
+        for lo, hi in fig["ylim"]:
+            assert np.isfinite(lo) and np.isfinite(hi) and hi - lo < 40.0
+    fault_fig, tracking, errors = seen
+    assert "6 values beyond \u00b11e+06 or not finite" in fault_fig["header"]   # f_a, f_a_hat of joint 1
+    assert "3 values beyond" in tracking["header"]                             # q of joint 1
+    assert "2007 values beyond" in errors["header"]   # joint 1: error 3, u 3 + 1; joint 2: u 2000
+
+
+def test_display_keeps_the_scale_of_the_finite_values():
+    notes = plots._Notes(make_trace(n_samples=10), [1], 1)
+    y = plots._display(np.array([1.0, 3.0, np.inf, -1e308, np.nan, 2.0e6, 2.0]), notes)
+    np.testing.assert_array_equal(y, [1.0, 3.0, 3.2, 0.8, np.nan, 3.2, 2.0])
+    assert notes.clipped == 4
+    y = plots._display(np.array([np.inf, np.nan, -np.inf]), notes)     # nothing finite to scale by
+    np.testing.assert_array_equal(y, [plots.DISPLAY_LIMIT, np.nan, -plots.DISPLAY_LIMIT])
+    x = np.array([-5.0, 7.0])
+    assert plots._display(x, notes) is x and notes.clipped == 7
+
+
+def test_empty_traces_plot_without_warnings(tmp_path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for k, tr in enumerate([make_trace(n_samples=0, duration=1.0, completed=False, message="no sample"),
+                                make_trace(n_samples=1, duration=1e-4)]):
+            for p in plot_run(tr, tmp_path / str(k)):
+                assert p.stat().st_size > 5_000
+        bare = Trace(scenario="bare", dt=1e-4, control_period=1e-4, record_period=1e-4, duration=1.0,
+                     fault_joints=[], fault_onsets=[], t=np.empty(0), signals={}, completed=False)
+        for p in plot_run(bare, tmp_path / "bare"):
+            assert p.stat().st_size > 5_000

@@ -16,7 +16,9 @@ from .engine.batch import run_batch
 from .faults import FaultTable
 from .robot.plant import local_array
 from .scenario import Scenario
-from .sim import build, initial_states, make_trace, record_buffers, record_every
+from .schema import record_bytes, recording
+from .compile_notice import compiling
+from .sim import build, engine_kind, initial_states, make_trace, record_buffers, record_every
 from .trace import Trace
 
 SHARED_SIMULATION = ("dt", "duration", "control_period", "record_every", "max_samples", "integrator")
@@ -42,6 +44,17 @@ def _check_compatible(scenarios: list[Scenario]) -> None:
             if sc.simulation[key] != first.simulation[key]:
                 raise BatchError(f"scenarios[{k}].simulation.{key}: must equal the first scenario's "
                                  f"{first.simulation[key]!r} in one batch, got {sc.simulation[key]!r}")
+
+
+def _check_memory(scenarios: list[Scenario]) -> None:
+    """The batch's record buffers together stay within the smallest ``simulation.max_record_mb`` of its runs."""
+    first = scenarios[0]
+    need = len(scenarios) * record_bytes(first.n_joints, recording(first.simulation)[3]) / 2 ** 20
+    k, sc = min(enumerate(scenarios), key=lambda r: r[1].simulation["max_record_mb"])
+    if need > sc.simulation["max_record_mb"]:
+        raise BatchError(f"scenarios[{k}].simulation.max_record_mb: a batch of {len(scenarios)} runs records "
+                         f"{need:.4g} MiB, more than its limit {sc.simulation['max_record_mb']:g}; "
+                         "run fewer at a time or record less")
 
 
 def _same_arm(a: tuple, b: tuple) -> bool:
@@ -71,6 +84,7 @@ def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list
     limit = numba.config.NUMBA_NUM_THREADS
     if threads is not None and not 1 <= threads <= limit:
         raise BatchError(f"threads: must be a whole number in [1, {limit}] (the cores numba may use), got {threads}")
+    _check_memory(scenarios)
     built = [build(sc) for sc in scenarios]
     b0 = built[0]
     for k, b in enumerate(built[1:], start=1):
@@ -101,8 +115,9 @@ def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list
     numba.set_num_threads(threads or previous)
     try:
         # a zero-step call compiles (or loads from the disk cache) outside the timing
-        run_batch(*head, np.stack([initial_states(b) for b in built]), networks, q0, dq0, dt, 0, b0.ctrl_every,
-                  1, div, rec_t[:, :0], rec[:, :, :0], out)
+        with compiling(f"batches of {engine_kind(b0)}"):
+            run_batch(*head, np.stack([initial_states(b) for b in built]), networks, q0, dq0, dt, 0, b0.ctrl_every,
+                      1, div, rec_t[:, :0], rec[:, :, :0], out)
         js = np.stack([initial_states(b) for b in built])
         t0 = time.perf_counter()
         run_batch(*head, js, networks, q0, dq0, dt, b0.n_steps, b0.ctrl_every, every, div, rec_t, rec, out)

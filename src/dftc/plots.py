@@ -16,6 +16,13 @@ low-frequency content). The legend names the bin duration. Smooth signals
 order, which looks the same as the full-resolution line at screen resolution.
 
 Units: time in s, joint angles and tracking errors in rad, torques and faults in N m.
+
+Whatever the trace holds, drawing it costs a bounded time and raises nothing: a figure has at
+most ``MAX_ROWS`` joint rows (the faulty joints first, then the others in order; the header
+names the joints shown), a plot at most ``MAX_ONSETS`` onset lines, and a value beyond
++-``DISPLAY_LIMIT`` (a diverged run's last samples can hold 1e308 or inf) is drawn just past
+the other values of its signal, NaN left out, and the header says how many there are.
+trace.npz keeps every joint and every value as computed.
 """
 from __future__ import annotations
 
@@ -32,6 +39,10 @@ import numpy as np  # noqa: E402
 from .trace import Trace  # noqa: E402
 
 MAX_POINTS = 4000           # bins per envelope / per decimated line
+MAX_ROWS = 8                # joints (subplot rows) per figure
+MAX_ONSETS = 10             # fault-onset lines per plot
+DISPLAY_LIMIT = 1e6         # |value| drawn at most (rad, N m); beyond any arm's physics, within matplotlib's
+MAX_MESSAGE_LINES = 6       # lines of a stopped run's message in the header
 DPI = 110
 WIDTH_IN = 10.0
 ROW_IN = 2.6                # figure height per subplot row
@@ -41,7 +52,7 @@ _BAND_ALPHA = 0.3
 _ONSET_STYLE = dict(color="0.25", linestyle=":", linewidth=1.3)
 
 __all__ = ["envelope", "plot_fault_estimates", "plot_tracking", "plot_errors_and_torques",
-           "plot_run", "FILENAMES", "MAX_POINTS"]
+           "plot_run", "FILENAMES", "MAX_POINTS", "MAX_ROWS", "MAX_ONSETS", "DISPLAY_LIMIT"]
 
 
 # ---------------------------------------------------------------------------
@@ -93,14 +104,15 @@ def envelope(t, x, max_points: int = MAX_POINTS):
     if finite.all():
         lo = np.minimum.reduceat(x, starts, axis=0)
         hi = np.maximum.reduceat(x, starts, axis=0)
-        mean = np.add.reduceat(x, starts, axis=0) / counts.reshape((-1,) + (1,) * (x.ndim - 1))
+        with np.errstate(over="ignore", invalid="ignore"):   # a bin mean past the float range: inf
+            mean = np.add.reduceat(x, starts, axis=0) / counts.reshape((-1,) + (1,) * (x.ndim - 1))
         return t_c, lo, hi, mean
     xf = np.where(finite, x, np.nan)
     lo = np.fmin.reduceat(xf, starts, axis=0)
     hi = np.fmax.reduceat(xf, starts, axis=0)
     cnt = np.add.reduceat(finite.astype(float), starts, axis=0)
-    tot = np.add.reduceat(np.where(finite, x, 0.0), starts, axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        tot = np.add.reduceat(np.where(finite, x, 0.0), starts, axis=0)
         mean = np.where(cnt > 0, tot / cnt, np.nan)
     return t_c, lo, hi, mean
 
@@ -153,51 +165,150 @@ def _bin_label(trace: Trace, max_points: int = MAX_POINTS) -> str:
 
 
 # ---------------------------------------------------------------------------
+# what a figure shows of the trace
+
+class _Notes:
+    """What a figure bends or leaves out, for its header: values drawn at the display limit,
+    onset lines left out, joints not shown."""
+
+    def __init__(self, trace: Trace, shown: list[int], of: int, kind: str = "joints"):
+        self.clipped = 0
+        self.onsets_left_out = 0
+        self.shown, self.of, self.kind = shown, of, kind
+        self.onsets = _onsets_by_time(trace)
+        self.faulty = {j for js in self.onsets.values() for j in js}
+
+    def lines(self) -> list[str]:
+        out = []
+        if len(self.shown) < self.of:
+            out.append(f"{self.kind} shown: {_ranges(self.shown)} of {self.of} "
+                       f"({'the faulty ones first, ' if self.kind == 'joints' else ''}at most {MAX_ROWS} "
+                       "per figure); every joint is in trace.npz")
+        if self.onsets_left_out:
+            out.append(f"at most {MAX_ONSETS} fault onsets marked per plot ({len(self.onsets)} in all)")
+        if self.clipped:
+            out.append(f"{self.clipped} value{'s' if self.clipped > 1 else ''} beyond \u00b1{DISPLAY_LIMIT:g} or not finite: drawn just past "
+                       "the edge of the others, NaN left out; trace.npz holds them as computed")
+        return out
+
+
+def _display(x, notes: _Notes) -> np.ndarray:
+    """x as drawn: a value beyond +-DISPLAY_LIMIT (inf included) sits just past the edge of
+    the others, on its side (a tenth of their range out; at +-DISPLAY_LIMIT if none is within
+    it), so that the rest keeps its scale; NaN stays NaN (a gap). Counted in ``notes``."""
+    x = np.asarray(x, dtype=float)
+    ok = np.abs(x) <= DISPLAY_LIMIT
+    if ok.all():
+        return x
+    notes.clipped += int(x.size - ok.sum())
+    lo, hi = -DISPLAY_LIMIT, DISPLAY_LIMIT
+    if ok.any():
+        lo, hi = float(x[ok].min()), float(x[ok].max())
+        pad = 0.1 * (hi - lo) if hi > lo else 0.1 * max(abs(hi), 1.0)
+        lo, hi = lo - pad, hi + pad
+    y = np.where(ok, x, np.nan)
+    y[~ok & (x > 0)] = hi
+    y[~ok & (x < 0)] = lo
+    return y
+
+
+def _ranges(joints: list[int]) -> str:
+    """[1, 2, 3, 7, 8] -> '1-3, 7, 8' (a run of three or more as a range)."""
+    parts, k = [], 0
+    while k < len(joints):
+        e = k
+        while e + 1 < len(joints) and joints[e + 1] == joints[e] + 1:
+            e += 1
+        parts += [f"{joints[k]}-{joints[e]}"] if e - k >= 2 else [str(j) for j in joints[k:e + 1]]
+        k = e + 1
+    return ", ".join(parts)
+
+
+def _onsets_by_joint(trace: Trace) -> dict[int, list[float]]:
+    """{1-based joint: sorted onsets} for the faults on existing joints (finite onsets)."""
+    out: dict[int, list[float]] = {}
+    n = trace.n_joints if trace.signals else 0
+    for j, o in zip(trace.fault_joints, trace.fault_onsets):
+        j, o = int(j), float(o)
+        if 1 <= j <= n and np.isfinite(o):
+            out.setdefault(j, []).append(o)
+    return {j: sorted(v) for j, v in sorted(out.items())}
+
+
+def _onsets_by_time(trace: Trace) -> dict[float, list[int]]:
+    """{onset: sorted joints faulted then}, in time order."""
+    out: dict[float, set[int]] = {}
+    for j, ons in _onsets_by_joint(trace).items():
+        for o in ons:
+            out.setdefault(o, set()).add(j)
+    return {o: sorted(out[o]) for o in sorted(out)}
+
+
+def _rows(trace: Trace) -> list[int]:
+    """The joints a per-joint figure shows, in joint order: at most MAX_ROWS, the faulty ones
+    first (earliest onset first), then the others in order."""
+    n = trace.n_joints
+    by_joint = _onsets_by_joint(trace)
+    faulty = sorted(by_joint, key=lambda j: (by_joint[j][0], j))
+    chosen = faulty[:MAX_ROWS]
+    taken = set(chosen)
+    for j in range(1, n + 1):
+        if len(chosen) >= MAX_ROWS:
+            break
+        if j not in taken:
+            chosen.append(j)
+    return sorted(chosen)
+
+
+def _t_end(trace: Trace) -> float:
+    t = trace.t
+    last = float(t[-1]) if t.size else 0.0
+    d = float(trace.duration)
+    return max(d, last) if np.isfinite(d) else last
+
+
+# ---------------------------------------------------------------------------
 # drawing helpers
 
-def _band(ax, t, x, name: str, color: str, bin_label: str, max_points: int = MAX_POINTS) -> None:
+def _band(ax, t, x, name: str, color: str, bin_label: str, notes: _Notes,
+          max_points: int = MAX_POINTS) -> None:
     """Min-max band plus bin-mean line of a chattering signal."""
-    t_c, lo, hi, mean = envelope(t, x, max_points)
+    t_c, lo, hi, mean = envelope(t, _display(x, notes), max_points)
     ax.fill_between(t_c, lo, hi, color=color, alpha=_BAND_ALPHA, linewidth=0,
                     label=f"{name} (min\u2013max per {bin_label})")
     ax.plot(t_c, mean, color=color, linewidth=1.1, label=f"{name}, {bin_label} mean")
 
 
-def _line(ax, t, x, max_points: int = MAX_POINTS, **kw) -> None:
-    tt, xx = _minmax_line(t, x, max_points)
+def _line(ax, t, x, notes: _Notes, max_points: int = MAX_POINTS, **kw) -> None:
+    tt, xx = _minmax_line(t, _display(x, notes), max_points)
     ax.plot(tt, xx, **kw)
 
 
-def _onsets_by_joint(trace: Trace) -> dict[int, list[float]]:
-    """{1-based joint: sorted onsets} for the faults on existing joints."""
-    out: dict[int, list[float]] = {}
-    n = trace.n_joints
-    for j, o in zip(trace.fault_joints, trace.fault_onsets):
-        j = int(j)
-        if 1 <= j <= n:
-            out.setdefault(j, []).append(float(o))
-    return {j: sorted(v) for j, v in sorted(out.items())}
-
-
-def _mark_onsets(ax, trace: Trace, joint: int | None = None) -> None:
-    """Dotted vertical line at every fault onset, or only at those of ``joint`` (faults on
-    several joints are told apart by a joint tag at the top of each line); a grey span
-    where a run that stopped early has no samples; x range [0, duration]."""
-    by_joint = _onsets_by_joint(trace)
-    items = sorted((o, j) for j, ons in by_joint.items() if joint is None or j == joint
-                   for o in ons)
-    tag = joint is None and len(by_joint) > 1
-    for k, (o, j) in enumerate(items):
+def _mark_onsets(ax, trace: Trace, notes: _Notes, joint: int, only_joint: bool) -> None:
+    """Dotted vertical lines at fault onsets: those of ``joint`` (with ``only_joint``, only
+    those), then the others, at most MAX_ONSETS, earliest first in each group; lines of
+    several faulted joints carry a joint tag. A grey span where a run that stopped early has
+    no samples; x range [0, duration]."""
+    own = [o for o, js in notes.onsets.items() if joint in js]
+    rest = [] if only_joint else [o for o, js in notes.onsets.items() if joint not in js]
+    drawn = (own + rest)[:MAX_ONSETS]
+    notes.onsets_left_out = max(notes.onsets_left_out, len(own) + len(rest) - len(drawn))
+    tag = not only_joint and len(notes.faulty) > 1
+    for k, o in enumerate(sorted(drawn)):
         ax.axvline(o, label="fault onset" if k == 0 else None, **_ONSET_STYLE)
         if tag:
-            ax.text(o, 0.98, f" joint {j}", transform=ax.get_xaxis_transform(), fontsize=7,
-                    va="top", ha="left", color="0.25")
+            js = notes.onsets[o]
+            text = f" joint{'s' if len(js) > 1 else ''} {_ranges(js[:6])}{'...' if len(js) > 6 else ''}"
+            ax.text(o, 0.98, text, transform=ax.get_xaxis_transform(), fontsize=7,
+                    va="top", ha="left", color="0.25", clip_on=True, in_layout=False)
     t = trace.t
-    t_end = max(float(trace.duration), float(t[-1]) if t.size else 0.0)
+    t_end = _t_end(trace)
     if not trace.completed:
         t_last = float(t[-1]) if t.size else 0.0
         if t_last < t_end:
             ax.axvspan(t_last, t_end, color="0.85", zorder=0, label="not simulated")
+    if t.size == 0:
+        ax.text(0.5, 0.5, "no samples recorded", ha="center", va="center", transform=ax.transAxes)
     if t_end > 0:
         ax.set_xlim(0.0, t_end)
 
@@ -210,10 +321,11 @@ def _figure(rows: int, cols: int):
     return fig, axes
 
 
-def _save(fig, path, trace: Trace, what: str, rows: int) -> Path:
-    """Lay out the header and save: suptitle with the scenario name, for a run that did
-    not complete its message in red, and one figure legend of every distinct entry of
-    the axes; then tight layout below the header, save at DPI and close the figure."""
+def _save(fig, path, trace: Trace, what: str, rows: int, notes: _Notes | None = None) -> Path:
+    """Lay out the header and save: suptitle with the scenario name, the notes on what the
+    figure bends or leaves out (grey), for a run that did not complete its message in red,
+    and one figure legend of every distinct entry of the axes; then tight layout below the
+    header, save at DPI and close the figure."""
     path = Path(path)
     try:
         entries: dict[str, object] = {}
@@ -224,23 +336,26 @@ def _save(fig, path, trace: Trace, what: str, rows: int) -> Path:
         # signals first, then the markers (onsets, unsimulated span)
         labels = sorted(entries, key=lambda lab: lab in ("fault onset", "not simulated"))
         handles = [entries[lab] for lab in labels]
+        note_lines = [w for line in (notes.lines() if notes else []) for w in textwrap.wrap(line, width=125)]
         msg_lines: list[str] = []
         if not trace.completed:
             msg_lines = textwrap.wrap(f"NOT COMPLETED: {trace.message or 'the run stopped early'}",
-                                      width=115)
+                                      width=115, max_lines=MAX_MESSAGE_LINES, placeholder=" ...")
         ncol = (len(labels) if len(labels) <= 5 else -(-len(labels) // 2)) or 1
         legend_rows = -(-len(labels) // ncol)
-        title_in, msg_in, leg_in = 0.38, 0.19 * len(msg_lines), 0.22 * legend_rows
-        header_in = title_in + msg_in + leg_in + (0.08 if labels else 0.0)
+        title_in, note_in, msg_in = 0.38, 0.17 * len(note_lines), 0.19 * len(msg_lines)
+        leg_in = 0.22 * legend_rows
+        header_in = title_in + note_in + msg_in + leg_in + (0.08 if labels else 0.0)
         height = ROW_IN * rows + header_in
         fig.set_size_inches(WIDTH_IN, height)
-        header = [fig.suptitle(f"{trace.scenario}: {what}", fontsize=12, y=1.0 - 0.08 / height,
-                               va="top")]
+        name = trace.scenario if len(trace.scenario) <= 80 else trace.scenario[:77] + "..."
+        header = [fig.suptitle(f"{name}: {what}", fontsize=12, y=1.0 - 0.08 / height, va="top")]
         y_in = title_in
-        if msg_lines:
-            header.append(fig.text(0.5, 1.0 - (y_in - 0.02) / height, "\n".join(msg_lines),
-                                   color="red", ha="center", va="top", fontsize=9))
-            y_in += msg_in
+        for lines, size, color, extent in ((note_lines, 8, "0.3", note_in), (msg_lines, 9, "red", msg_in)):
+            if lines:
+                header.append(fig.text(0.5, 1.0 - (y_in - 0.02) / height, "\n".join(lines),
+                                       color=color, ha="center", va="top", fontsize=size))
+                y_in += extent
         if labels:
             header.append(fig.legend(handles, labels, loc="upper center", ncol=ncol, fontsize=9,
                        bbox_to_anchor=(0.5, 1.0 - (y_in - 0.06) / height), frameon=False,
@@ -251,7 +366,8 @@ def _save(fig, path, trace: Trace, what: str, rows: int) -> Path:
         # (again by tight_layout, since taller axes can get other, wider tick labels)
         r = fig.canvas.get_renderer()
         header_px = min(a.get_window_extent(r).y0 for a in header)
-        axes_px = max(ax.get_tightbbox(r).y1 for ax in fig.axes)
+        top_row = fig.axes[:len(fig.axes) // rows]          # subplots come row by row
+        axes_px = max(ax.get_tightbbox(r).y1 for ax in top_row)
         shift = (header_px - axes_px - 0.1 * fig.dpi) / (height * fig.dpi)
         if shift > 0:
             fig.tight_layout(rect=(0.0, 0.0, 1.0, min(1.0, top + shift)), pad=0.4, h_pad=0.8)
@@ -269,6 +385,10 @@ def _no_joints(trace: Trace, path, what: str) -> Path:
     return _save(fig, path, trace, what, 1)
 
 
+def _has_joints(trace: Trace) -> bool:
+    return bool(trace.signals) and trace.n_joints > 0
+
+
 # ---------------------------------------------------------------------------
 # figures
 
@@ -276,79 +396,86 @@ def plot_fault_estimates(trace: Trace, path) -> Path:
     """Actual fault f_a (solid) and its estimate f_a_hat (min-max band and bin mean), one
     subplot per faulty joint, with the fault onsets dotted (the paper's Figs 2 and 4).
     For a run without a fault on any joint, the (false) estimate of every joint."""
-    n = trace.n_joints if trace.signals else 0
-    if n == 0:
+    if not _has_joints(trace):
         return _no_joints(trace, path, "actuator fault estimates")
-    faulty = list(_onsets_by_joint(trace))
-    joints = faulty or list(range(1, n + 1))
-    what = ("actual vs estimated actuator fault" if faulty
-            else "false fault estimates (no fault injected; the ideal estimate is 0)")
+    by_joint = _onsets_by_joint(trace)
+    if by_joint:
+        faulty = sorted(by_joint, key=lambda j: (by_joint[j][0], j))
+        joints, of, kind = sorted(faulty[:MAX_ROWS]), len(faulty), "faulty joints"
+        what = "actual vs estimated actuator fault"
+    else:
+        joints, of, kind = _rows(trace), trace.n_joints, "joints"
+        what = "false fault estimates (no fault injected; the ideal estimate is 0)"
+    notes = _Notes(trace, joints, of, kind)
     fig, axes = _figure(len(joints), 1)
     t = trace.t
     bl = _bin_label(trace)
     for r, j in enumerate(joints):
         ax = axes[r, 0]
-        t_c, lo, hi, mean = envelope(t, trace.f_a_hat[:, j - 1])
+        t_c, lo, hi, mean = envelope(t, _display(trace.f_a_hat[:, j - 1], notes))
         ax.fill_between(t_c, lo, hi, color="C1", alpha=_BAND_ALPHA, linewidth=0,
                         label=f"estimate (min\u2013max per {bl})")
-        _line(ax, t, trace.f_a[:, j - 1], color="C0", linewidth=2.6, label="actual fault")
+        _line(ax, t, trace.f_a[:, j - 1], notes, color="C0", linewidth=2.6, label="actual fault")
         ax.plot(t_c, mean, color="#e8590c", linewidth=1.0, label=f"estimate, {bl} mean")
-        _mark_onsets(ax, trace, joint=j)
-        if faulty:
+        _mark_onsets(ax, trace, notes, j, only_joint=True)
+        if by_joint:
             ax.set_title(f"joint {j}: actual vs estimated actuator fault", fontsize=10)
         else:
             ax.set_title(f"joint {j}: false fault estimate (no fault injected)", fontsize=10)
         ax.set_ylabel(f"$f_{{a,{j}}}$ [N m]")
     axes[-1, 0].set_xlabel("time [s]")
-    return _save(fig, path, trace, what, len(joints))
+    return _save(fig, path, trace, what, len(joints), notes)
 
 
 def plot_tracking(trace: Trace, path) -> Path:
-    """Desired q_d (dashed) and actual q (solid) of every joint, fault onsets dotted
+    """Desired q_d (dashed) and actual q (solid) of every joint shown, fault onsets dotted
     (the paper's Figs 3 and 5)."""
-    n = trace.n_joints if trace.signals else 0
     what = "desired vs actual joint positions"
-    if n == 0:
+    if not _has_joints(trace):
         return _no_joints(trace, path, what)
-    fig, axes = _figure(n, 1)
+    joints = _rows(trace)
+    notes = _Notes(trace, joints, trace.n_joints)
+    fig, axes = _figure(len(joints), 1)
     t = trace.t
-    for i in range(n):
-        ax = axes[i, 0]
-        _line(ax, t, trace.q[:, i], color="C0", linewidth=1.8, label="actual $q$")
-        _line(ax, t, trace.q_d[:, i], color="C3", linestyle="--", linewidth=1.2,
+    for r, j in enumerate(joints):
+        ax = axes[r, 0]
+        _line(ax, t, trace.q[:, j - 1], notes, color="C0", linewidth=1.8, label="actual $q$")
+        _line(ax, t, trace.q_d[:, j - 1], notes, color="C3", linestyle="--", linewidth=1.2,
               label="desired $q_d$")
-        _mark_onsets(ax, trace)
-        ax.set_title(f"joint {i + 1}: desired vs actual position", fontsize=10)
-        ax.set_ylabel(f"$q_{{{i + 1}}}$ [rad]")
+        _mark_onsets(ax, trace, notes, j, only_joint=False)
+        ax.set_title(f"joint {j}: desired vs actual position", fontsize=10)
+        ax.set_ylabel(f"$q_{{{j}}}$ [rad]")
     axes[-1, 0].set_xlabel("time [s]")
-    return _save(fig, path, trace, what, n)
+    return _save(fig, path, trace, what, len(joints), notes)
 
 
 def plot_errors_and_torques(trace: Trace, path) -> Path:
-    """Two columns, one row per joint: tracking error q_d - q [rad] and control torque
+    """Two columns, one row per joint shown: tracking error q_d - q [rad] and control torque
     u [N m], both as min-max band and bin mean, fault onsets dotted."""
-    n = trace.n_joints if trace.signals else 0
     what = "tracking errors and control torques"
-    if n == 0:
+    if not _has_joints(trace):
         return _no_joints(trace, path, what)
-    fig, axes = _figure(n, 2)
+    joints = _rows(trace)
+    notes = _Notes(trace, joints, trace.n_joints)
+    fig, axes = _figure(len(joints), 2)
     t = trace.t
     bl = _bin_label(trace)
-    err = trace.q_d - trace.q
-    for i in range(n):
-        ax = axes[i, 0]
-        _band(ax, t, err[:, i], "error", "C2", bl)
-        _mark_onsets(ax, trace)
-        ax.set_title(f"joint {i + 1}: tracking error $q_d - q$", fontsize=10)
-        ax.set_ylabel(f"$e_{{{i + 1}}}$ [rad]")
-        ax = axes[i, 1]
-        _band(ax, t, trace.u[:, i], "torque", "C4", bl)
-        _mark_onsets(ax, trace)
-        ax.set_title(f"joint {i + 1}: control torque $u$", fontsize=10)
-        ax.set_ylabel(f"$u_{{{i + 1}}}$ [N m]")
+    for r, j in enumerate(joints):
+        ax = axes[r, 0]
+        with np.errstate(over="ignore", invalid="ignore"):
+            err = trace.q_d[:, j - 1] - trace.q[:, j - 1]
+        _band(ax, t, err, "error", "C2", bl, notes)
+        _mark_onsets(ax, trace, notes, j, only_joint=False)
+        ax.set_title(f"joint {j}: tracking error $q_d - q$", fontsize=10)
+        ax.set_ylabel(f"$e_{{{j}}}$ [rad]")
+        ax = axes[r, 1]
+        _band(ax, t, trace.u[:, j - 1], "torque", "C4", bl, notes)
+        _mark_onsets(ax, trace, notes, j, only_joint=False)
+        ax.set_title(f"joint {j}: control torque $u$", fontsize=10)
+        ax.set_ylabel(f"$u_{{{j}}}$ [N m]")
     axes[-1, 0].set_xlabel("time [s]")
     axes[-1, 1].set_xlabel("time [s]")
-    return _save(fig, path, trace, what, n)
+    return _save(fig, path, trace, what, len(joints), notes)
 
 
 def plot_run(trace: Trace, out_dir) -> list[Path]:

@@ -14,7 +14,9 @@ from .joint import Networks
 from .rbf import RBFLayout
 from .robot.arms import plant_of
 from .robot.plant import Plant, local_array
-from .scenario import CONTROLLER_KINDS, OBSERVER_LEVELS, Scenario
+from .scenario import CONTROLLER_KINDS, OBSERVER_LEVELS, Scenario, ScenarioError
+from .compile_notice import compiling
+from .schema import recording
 from .trace import SIGNALS, Trace
 
 
@@ -58,6 +60,11 @@ def joint_params(sc: Scenario, plant: Plant, split: list[dict]) -> np.ndarray:
     """
     ob, ct, bl = sc.observer, sc.controller, sc.baselines
     armature = plant.chain.arrays().armature
+    for i, local in enumerate(split):
+        if not (np.isfinite(local["M"]) and local["M"] > 0.0):
+            raise ScenarioError(f"robot: joint {i + 1} has no inertia about its axis (M_{i + 1} = {local['M']:g} "
+                                "kg m^2): give the links after it mass off the axis or inertia, or the joint a "
+                                "rotor_inertia")
     rows = np.zeros((plant.n, L.N_PARAMS))
     for i, local in enumerate(split):
         p = rows[i]
@@ -85,6 +92,12 @@ def joint_params(sc: Scenario, plant: Plant, split: list[dict]) -> np.ndarray:
                                                      bl["smc"]["boundary_layer"])
         w = bl["computed_torque"]["bandwidth"]
         p[L.CT_KP], p[L.CT_KD] = w * w, 2.0 * w
+    finite = np.isfinite(rows)
+    finite[:, L.U_MAX] = True             # no torque limit is inf
+    if not finite.all():
+        i, c = (int(x) for x in np.argwhere(~finite)[0])
+        raise ScenarioError(f"robot: the parameters of joint {i + 1}'s module are not finite (column {c} of "
+                            "dftc.layout); its arm or gains are out of range")
     return rows
 
 
@@ -96,8 +109,7 @@ def build(sc: Scenario) -> Built:
     start = np.array([traj_mod.reference(terms, counts, offsets, i, 0.0)[:2] for i in range(plant.n)])
     q0 = np.array(sim["q0"], dtype=float) if sim["q0"] is not None else start[:, 0]
     dq0 = np.array(sim["dq0"], dtype=float) if sim["dq0"] is not None else start[:, 1]
-    ctrl_every = int(round(sim["control_period"] / sim["dt"]))
-    n_steps = int(round(sim["duration"] / sim["dt"]))
+    n_steps, ctrl_every = recording(sim)[:2]
     split = plant.local_split()
     return Built(sc, plant, FaultTable.from_scenario(sc.faults, sc.programs), (terms, counts, offsets),
                  networks_of(sc), split, joint_params(sc, plant, split), q0, dq0, n_steps, ctrl_every)
@@ -115,11 +127,7 @@ def initial_states(b: Built) -> np.ndarray:
 def record_every(sc: Scenario, n_steps: int, ctrl_every: int) -> int:
     """Controller samples per recorded sample: the scenario's ``record_every``, or by default the
     smallest one that records at most ``max_samples`` samples (memory stays bounded)."""
-    sim = sc.simulation
-    if sim["record_every"] is not None:
-        return int(sim["record_every"])
-    n_samples = (n_steps + ctrl_every - 1) // ctrl_every
-    return max(1, -(-n_samples // sim["max_samples"]))
+    return recording(sc.simulation)[2]
 
 
 def record_buffers(b: Built, every: int, runs: tuple = ()) -> tuple[np.ndarray, np.ndarray]:
@@ -138,24 +146,57 @@ def loop_inputs(b: Built) -> tuple:
 
 def make_trace(b: Built, every: int, rec_t, rec, got: int, steps: int, status: int, bad: int,
                wall: float) -> Trace:
-    """Wrap what the loop recorded (views, no copy) as a Trace, with the divergence message if any."""
+    """Wrap what the loop recorded (views, no copy) as a Trace; a run that stopped early gets
+    ``completed = False`` and a message with the time, the joint, why and the state it stopped in
+    (from the record slot after the kept samples when the loop could fill it, else the last sample)."""
+    from .engine import loop as lp
     sc = b.scenario
     sim = sc.simulation
     message = ""
-    if status == DIVERGED:
-        tf = steps * sim["dt"]
-        last = got - 1
-        state = (f"q = {rec[0, last, bad]:.4g} rad, dq = {rec[2, last, bad]:.4g} rad/s at the last sample"
-                 if last >= 0 else "no sample recorded")
-        message = (f"diverged at t = {tf:.4f} s on joint {bad + 1} "
-                   f"(|q| > {sim['divergence_limit']:g} rad or |dq| > {100 * sim['divergence_limit']:g} rad/s, "
-                   f"or not finite); {state}; the trace keeps the {got} samples before it")
+    if status != lp.OK:
+        j, lim = bad, sim["divergence_limit"]
+        at = got if got < rec_t.shape[0] else -1          # the stop state, when the loop kept it
+        q, dq, u, fa, fh = (float(rec[r, at, j]) if at >= 0 else np.nan
+                            for r in (lp.R_Q, lp.R_DQ, lp.R_U, lp.R_FA, lp.R_FAHAT))
+        where = f"at q = {q:.4g} rad, dq = {dq:.4g} rad/s"
+        if status == lp.BAD_COMMAND:
+            why, state = "its torque command is not finite", f"the command u = {u:.4g} N m {where}"
+        elif status == lp.BAD_ESTIMATE:
+            why, state = "its fault estimate is not finite", f"the fault estimate f_a_hat = {fh:.4g} N m {where}"
+        else:
+            if not (np.isfinite(q) and np.isfinite(dq)):
+                why = "its state is not finite after a plant step"
+            elif abs(q) > lim:
+                why = f"|q| > {lim:g} rad after a plant step"
+            else:
+                why = f"|dq| > {100 * lim:g} rad/s after a plant step"
+            state = f"q = {q:.4g} rad, dq = {dq:.4g} rad/s under the command u = {u:.4g} N m and f_a = {fa:.4g} N m"
+            if at >= 0:
+                with np.errstate(invalid="ignore"):
+                    out = ~((np.abs(rec[lp.R_Q, at]) <= lim) & (np.abs(rec[lp.R_DQ, at]) <= 100 * lim))
+                others = [str(i + 1) for i in np.flatnonzero(out) if i != j]
+                if others:
+                    more = f" and {len(others) - 8} more" if len(others) > 8 else ""
+                    state += f" (also out of bounds: joint{'s' if len(others) > 1 else ''} {', '.join(others[:8])}{more})"
+        if at < 0:      # the record was full: the last sample is the nearest state kept
+            why = (f"|q| > {lim:g} rad or |dq| > {100 * lim:g} rad/s, or not finite"
+                   if status == DIVERGED else why)
+            state = (f"q = {rec[lp.R_Q, got - 1, j]:.4g} rad, dq = {rec[lp.R_DQ, got - 1, j]:.4g} rad/s, "
+                     f"u = {rec[lp.R_U, got - 1, j]:.4g} N m at the last sample" if got else "no sample recorded")
+        last = f", the last at t = {rec_t[got - 1]:.10g} s" if got else ""
+        message = (f"diverged at t = {steps * sim['dt']:.10g} s on joint {j + 1} ({why}); {state}; "
+                   f"the trace keeps the {got} samples before it{last}")
     signals = {name: rec[k, :got] for k, name in enumerate(SIGNALS)}
     return Trace(scenario=sc.name, dt=sim["dt"], control_period=sim["control_period"],
                  record_period=sim["control_period"] * every, duration=sim["duration"],
                  fault_joints=[f["joint"] for f in sc.faults], fault_onsets=[f["onset"] for f in sc.faults],
-                 t=rec_t[:got], signals=signals, completed=status != DIVERGED, message=message,
+                 t=rec_t[:got], signals=signals, completed=status == lp.OK, message=message,
                  wall_time_s=wall, steps=int(steps))
+
+
+def engine_kind(b: Built) -> str:
+    """What one compiled version of the loop serves (numba compiles one per kind of plant)."""
+    return "the closed-form configuration A" if b.plant.compiled()[1] is None else "serial-chain arms"
 
 
 def simulate(sc: Scenario) -> Trace:
@@ -168,7 +209,8 @@ def simulate(sc: Scenario) -> Trace:
     args = loop_inputs(b)
     tail = (b.networks.arrays(), b.q0, b.dq0, sim["dt"])
     # a zero-step call compiles the loop (or loads it from the disk cache) outside the timing
-    run_loop(*args, initial_states(b), *tail, 0, b.ctrl_every, 1, 1.0, np.zeros(0), np.zeros((N_RECORDED, 0, n)))
+    with compiling(engine_kind(b)):
+        run_loop(*args, initial_states(b), *tail, 0, b.ctrl_every, 1, 1.0, np.zeros(0), np.zeros((N_RECORDED, 0, n)))
     js = initial_states(b)
     t0 = time.perf_counter()
     got, steps, status, bad = run_loop(*args, js, *tail, b.n_steps, b.ctrl_every, every,

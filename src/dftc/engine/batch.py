@@ -1,7 +1,9 @@
 """Many runs of one arm in one compiled call, in parallel over cores (numba prange).
 
 Every run is the same ``run_loop`` as a single simulation, on its own slices of the stacked
-inputs, so each result is bit-identical to running that scenario alone.
+inputs, so each result is bit-identical to running that scenario alone. A run that stops early
+(a divergence, a non-finite command) stops only itself: nothing in the loop raises, so no
+exception can cross the parallel loop, and the other runs complete.
 """
 from __future__ import annotations
 

@@ -10,7 +10,9 @@ Two users, both labelled as not decentralized wherever they are reported:
 * controller ``computed_torque`` with the nominal model: u = M(q) (ddq_d + KD de + KP e) + C dq + G + F.
 
 Both use the fault-free accelerations a(q, dq, tau) = a0 + M^-1 tau of Eq (1), which the plant
-gives column by column (it is linear in tau).
+gives column by column (it is linear in tau). Nothing here raises: where M(q)^-1 is not positive
+definite or not finite (a diverging state) the results are NaN, and the loop stops on the
+non-finite command or estimate they give.
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ from ..robot.chain import _cholesky_solve_inplace
 from ..robot.plant import accelerations
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def free_motion(plant_cf, plant_chain, work, friction, q, dq, tau, col, a0, Minv):
     """a0 = ddq at zero torque (friction, Coriolis and gravity only) and the columns of M(q)^-1."""
     n = q.shape[0]
@@ -41,7 +43,7 @@ def free_motion(plant_cf, plant_chain, work, friction, q, dq, tau, col, a0, Minv
                 Minv[i, j] = col[i] - a0[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def invert_spd(Minv, A, e, col, M):
     """M = (M^-1)^-1 column by column (Cholesky; n is a handful of joints); A, e, col are work."""
     n = Minv.shape[0]
@@ -56,7 +58,7 @@ def invert_spd(Minv, A, e, col, M):
             M[i, j] = col[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def workspace(n):
     """The arrays the centralized unit keeps between samples and works in:
     (a0, col, a_prev, dq_prev, res, Minv, M, A)."""
@@ -64,7 +66,7 @@ def workspace(n):
             np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def before_modules(plant_cf, plant_chain, work, friction, jp, q, dq, u, qd, dqd, ddqd, Ts, first,
                    oracle, central_ctrl, cw, tau, f_hat, u_ct):
     """At a sample, before the modules step: the model terms at (q, dq), then the oracle's
@@ -92,7 +94,7 @@ def before_modules(plant_cf, plant_chain, work, friction, jp, q, dq, u, qd, dqd,
             u_ct[i] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def after_modules(cw, u, dq):
     """After the modules step: the fault-free acceleration with the torque they issued, and dq,
     for the oracle's next sample."""
@@ -102,7 +104,7 @@ def after_modules(cw, u, dq):
         dq_prev[i] = dq[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def accel_with(Minv, a0, u, out):
     """a0 + M^-1 u."""
     n = a0.shape[0]

@@ -27,7 +27,13 @@ from . import central
 R_Q, R_QD, R_DQ, R_U, R_FA, R_FAHAT, R_Z, R_X1, R_X2, R_DELTA, R_GHAT, R_E2, R_SP, R_SV = range(14)
 N_RECORDED = 14
 
-OK, DIVERGED = 0, 1
+# how a run ended (run_loop's status): completed, or stopped at the first non-finite or
+# out-of-bound value it met, on the joint it returns
+OK = 0
+DIVERGED = 1          # q or dq beyond the divergence limit, or not finite, after a plant step
+BAD_COMMAND = 2       # a module's torque command u is not finite at a sample
+BAD_ESTIMATE = 3      # a module's fault estimate f_a_hat is not finite at a sample
+_FINITE_MAX = 1.7976931348623157e308   # the largest float: |x| <= it is false for inf and NaN
 
 
 @njit(cache=True, inline="always")
@@ -38,7 +44,7 @@ def _derivative(plant_cf, plant_chain, work, friction, faults, step, t, q, dq, u
     accelerations(plant_cf, plant_chain, work, friction, q, dq, tau, ddq)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sensed_torques(plant_cf, plant_chain, work, friction, faults, step, t, q, dq, u, tau, armature, ddq, tau_s):
     """What each module's output-torque sensor reads with the torque of plant step ``step`` acting:
     tau_s = u + f_a - F(q, dq) - J ddq, the torque the rotor and gear pass on to the link (D16).
@@ -49,10 +55,18 @@ def sensed_torques(plant_cf, plant_chain, work, friction, faults, step, t, q, dq
         tau_s[i] = work[work.shape[0] - n + i] - armature[i] * ddq[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js, networks, q0, dq0,
              dt, n_steps, ctrl_every, rec_every, div_limit, rec_t, rec):
     """Run n_steps plant steps of size dt; returns (n_recorded, steps_done, status, bad_joint).
+
+    Nothing is raised on non-finite or absurd values (IEEE arithmetic, error_model numpy; the
+    plant gives NaN accelerations where it has none). The run stops at the first of: a module's
+    command u or fault estimate not finite at a sample (status BAD_COMMAND / BAD_ESTIMATE, before
+    that sample is recorded, steps_done = the sample's step), or q, dq beyond the divergence
+    limit or not finite after a plant step (DIVERGED, steps_done includes that step). The
+    samples recorded before it are kept; where the record has room, the slot after them holds
+    the state it stopped in (see ``_stopped``), outside the n_recorded samples.
 
     ``(plant_cf, plant_chain)`` is Plant.compiled(), ``faults`` FaultTable.compiled(dt), ``work``
     Plant.workspace(); ``local`` (n, 4) the plant's local split of Eq (2) (M_i, and G_i(q_i) =
@@ -111,6 +125,13 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
                 u[i] = joint_step(jp[i], js[i], q[i], dq[i], qd_now[i], dqd_now[i], ddqd_now[i],
                                   tau_s[i], f_oracle[i], u_ct[i],
                                   fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis, scratch, Ts)
+            for i in range(n):                     # what the modules issued must be numbers
+                if not abs(u[i]) <= _FINITE_MAX:
+                    _stopped(js, q, dq, qd_now, u, tau, False, t, rec_t, rec, n_rec)
+                    return n_rec, k, BAD_COMMAND, i
+                if not abs(js[i, L.FA_HAT]) <= _FINITE_MAX:
+                    _stopped(js, q, dq, qd_now, u, tau, False, t, rec_t, rec, n_rec)
+                    return n_rec, k, BAD_ESTIMATE, i
             if oracle:
                 central.after_modules(cw, u, dq)
             record = sample % rec_every == 0 and n_rec < rec_t.shape[0]
@@ -141,8 +162,42 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
             dq[i] += dt / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i])
         for i in range(n):
             if not (abs(q[i]) <= div_limit and abs(dq[i]) <= 100.0 * div_limit):
-                return n_rec, k + 1, DIVERGED, i
+                _stopped(js, q, dq, qd_now, u, tau, True, t + dt, rec_t, rec, n_rec)
+                return n_rec, k + 1, DIVERGED, _culprit(q, dq, tau, div_limit)
     return n_rec, n_steps, OK, -1
+
+
+@njit(cache=True)
+def _culprit(q, dq, tau, div_limit):
+    """The joint a diverged state is blamed on: of the joints out of bounds (one NaN spreads to
+    every joint of a chain within a step), the one with the largest delivered torque of the last
+    RK4 stage, a non-finite one counting as the largest; the first on ties."""
+    best = -1
+    worst = -1.0
+    for i in range(q.shape[0]):
+        if not (abs(q[i]) <= div_limit and abs(dq[i]) <= 100.0 * div_limit):
+            size = abs(tau[i]) if abs(tau[i]) <= _FINITE_MAX else np.inf
+            if size > worst:
+                best = i
+                worst = size
+    return best
+
+
+@njit(cache=True)
+def _stopped(js, q, dq, qd, u, tau, after_step, t, rec_t, rec, r):
+    """Where the run stopped, into record slot ``r`` (the one after the kept samples) if the
+    record has it: t, q, q_d, dq, u and f_a_hat of every joint, and f_a (the delivered torque of
+    the last RK4 stage minus u) after a plant step, else NaN. Only the divergence message reads it."""
+    if r >= rec_t.shape[0]:
+        return
+    rec_t[r] = t
+    for i in range(q.shape[0]):
+        rec[R_Q, r, i] = q[i]
+        rec[R_QD, r, i] = qd[i]
+        rec[R_DQ, r, i] = dq[i]
+        rec[R_U, r, i] = u[i]
+        rec[R_FA, r, i] = tau[i] - u[i] if after_step else np.nan
+        rec[R_FAHAT, r, i] = js[i, L.FA_HAT]
 
 
 @njit(cache=True)

@@ -604,14 +604,17 @@ def mass_matrix(R0, p0, axis, mass, com, inertia, armature, q, M_out, work):
 
 @njit(cache=True, fastmath=False)
 def _cholesky_solve_inplace(A, b, y):
-    """Solve A y = b for SPD A; A is overwritten by its lower Cholesky factor."""
+    """Solve A y = b for SPD A; A is overwritten by its lower Cholesky factor.
+    If A is not positive definite (or not finite), y is all NaN (nothing is raised)."""
     n = b.shape[0]
     for j in range(n):
         d = A[j, j]
         for k in range(j):
             d -= A[j, k] * A[j, k]
-        if not d > 0.0:
-            raise ValueError("mass matrix is not positive definite")
+        if not d > 0.0:   # not positive definite (e.g. a non-finite q): no solution
+            for i in range(n):
+                y[i] = np.nan
+            return
         d = np.sqrt(d)
         A[j, j] = d
         for i in range(j + 1, n):
@@ -675,8 +678,9 @@ def forward_dynamics(R0, p0, axis, mass, com, inertia, gravity, armature, q, dq,
     The running articulated inertia (a symmetric 6 × 6 matrix, 21 numbers)
     and its bias force are kept in local variables; the per-link values the
     later passes need are written to ``work`` (length ``workspace_size(n)``),
-    so nothing is allocated.  Writes ``ddq_out`` (n,).  Raises ValueError if
-    an articulated inertia D_i is not positive (e.g. a non-finite q).
+    so nothing is allocated.  Writes ``ddq_out`` (n,); if an articulated
+    inertia D_i is not positive (e.g. a non-finite q) every entry is NaN, which
+    the caller detects (it raises nothing inside compiled code).
     """
     n = q.shape[0]
     _, _, o_s, o_ib, _, o_c, o_p, o_u, _, _, o_d, o_x, _ = _offsets(n)
@@ -855,8 +859,10 @@ def forward_dynamics(R0, p0, axis, mass, com, inertia, gravity, armature, q, dq,
         U0, U1, U2, U3, U4, U5 = _artic_apply(A00, A01, A02, A11, A12, A22, B00, B01, B02, B10, B11, B12,
                                               B20, B21, B22, C00, C01, C02, C11, C12, C22, z0, z1, z2, s0, s1, s2)
         D = (z0 * U0 + z1 * U1 + z2 * U2) + (s0 * U3 + s1 * U4 + s2 * U5) + armature[i]
-        if not D > 0.0:
-            raise ValueError("articulated inertia is not positive definite")
+        if not D > 0.0:   # not positive (e.g. a non-finite q): no acceleration to give
+            for j in range(n):
+                ddq_out[j] = np.nan
+            return
         iD = 1.0 / D
         ui = tau[i] - ((z0 * P0 + z1 * P1 + z2 * P2) + (s0 * P3 + s1 * P4 + s2 * P5))
         k = o_u + 6 * i
