@@ -50,3 +50,13 @@ def shortened(sc, duration, onset=None):
     a scenario refuses a fault that would start after its end."""
     faults = [] if onset is None else [{**f, "onset": onset} for f in sc.to_dict()["faults"]]
     return sc.replace({"simulation.duration": duration, "faults": faults})
+
+
+def setter(path, value):
+    """A change of a raw scenario dict: raw[path...] = value (path: a tuple of keys and indices)."""
+    def change(raw):
+        node = raw
+        for key in path[:-1]:
+            node = node[key]
+        node[path[-1]] = value
+    return change

@@ -18,7 +18,7 @@ from dftc import __version__, atomic, compile_notice, schema, sim
 from dftc._cache import engine_sources
 from dftc.scenario import Scenario, ScenarioError, from_dict, load, shipped
 
-from helpers import run_main, shortened, to_toml
+from helpers import run_main, setter as _set, shortened
 
 
 def raw_a() -> dict:
@@ -78,15 +78,6 @@ def test_too_many_values_are_refused_before_they_are_walked():
 
 
 # ----------------------------------------------------------------------------- numbers and counts
-
-def _set(path, value):
-    def change(raw):
-        node = raw
-        for key in path[:-1]:
-            node = node[key]
-        node[path[-1]] = value
-    return change
-
 
 @pytest.mark.parametrize("change, needle", [
     (_set(("controller", "rho2"), 10 ** 400), "controller.rho2: integer out of the 64-bit range, got 401 digits"),

@@ -9,6 +9,8 @@ import pytest
 
 from dftc.scenario import Scenario, ScenarioError, from_dict, load, shipped
 
+from helpers import setter as _set
+
 PAPER_OBSERVER = {"kappa1": 10.0, "kappa2": 30.0, "sigma": 0.02, "eta_f": 0.02,
                   "eta_g": 0.02, "eta_p": 0.01, "lambda": 1.0}
 PAPER_CONTROLLER = {"k1": 0.001, "k2": 200.0, "rho1": 10.0, "rho2": 200.0, "mu": 0.01,
@@ -106,16 +108,6 @@ def test_unknown_shipped_name():
 
 
 # ----------------------------------------------------------------------------- rejection
-
-def _set(path, value):
-    """A mutation that sets raw[path...] = value (path: tuple of keys / indices)."""
-    def mutate(raw):
-        node = raw
-        for key in path[:-1]:
-            node = node[key]
-        node[path[-1]] = value
-    return mutate
-
 
 def _delete(path):
     def mutate(raw):
