@@ -2,6 +2,7 @@
 
 With no coupling (Z_i = 0) the observer's injection carries only the fault, so the estimate must
 be precise: this isolates the derivation of Eqs (8)-(26) and (34)-(55) from the coupling question.
+``single_joint`` is also the plant of tests/test_adaptation_signs.py.
 """
 import numpy as np
 import pytest
@@ -23,35 +24,49 @@ def _module(**overrides):
     return JointModule(p, b.networks, TS), p
 
 
-def _run(jm, p, fault, t_end, true_mass=None, onset=1.0):
-    """Isolated joint: M ddq + G(q) + F(q, dq) = u + f_a, RK4 with the torque held."""
+def single_joint(jm, p, t_end, fault=0.0, onset=1.0, true_mass=None, extra=None):
+    """Isolated joint: M ddq + G(q) + F(q, dq) + extra(q, dq, t) = u + f_a, RK4 with the torque held.
+
+    G and F are the module's own nominal terms; ``true_mass`` (default M_i) and ``extra`` (a torque
+    the module's model does not know) make the plant differ from it. Tracks 0.5 sin 2t from the
+    initial state (0, 1). Returns per sample t, the tracking error, f_a, f_a_hat, g-hat_io, e_i2,
+    and the module's final state row.
+    """
     M = p[L.M_NOM] if true_mass is None else true_mass
-    ref = lambda t: (0.5 * np.sin(2 * t), np.cos(2 * t), -2 * np.sin(2 * t))
+    extra = extra or (lambda q_, dq_, t_: 0.0)
     q, dq = 0.0, 1.0
     jm.reset(q, dq)
     n = int(round(t_end / TS))
-    out = np.zeros((n, 5))
+    out = np.zeros((n, 6))
     for k in range(n):
         t = k * TS
-        qd, dqd, ddqd = ref(t)
+        qd, dqd, ddqd = 0.5 * np.sin(2 * t), np.cos(2 * t), -2 * np.sin(2 * t)
         u = jm.step(q, dq, qd, dqd, ddqd)
         fa = fault if t >= onset else 0.0
-        acc = lambda q_, dq_: (u + fa - gravity(p, q_) - friction(p, q_, dq_)) / M
-        k1 = (dq, acc(q, dq))
-        k2 = (dq + 0.5 * TS * k1[1], acc(q + 0.5 * TS * k1[0], dq + 0.5 * TS * k1[1]))
-        k3 = (dq + 0.5 * TS * k2[1], acc(q + 0.5 * TS * k2[0], dq + 0.5 * TS * k2[1]))
-        k4 = (dq + TS * k3[1], acc(q + TS * k3[0], dq + TS * k3[1]))
-        out[k] = (t, qd - q, fa, jm.fault_estimate, jm.state[L.G_HAT_O])
+
+        def acc(q_, dq_, t_):
+            return (u + fa - gravity(p, q_) - friction(p, q_, dq_) - extra(q_, dq_, t_)) / M
+
+        k1 = (dq, acc(q, dq, t))
+        k2 = (dq + 0.5 * TS * k1[1], acc(q + 0.5 * TS * k1[0], dq + 0.5 * TS * k1[1], t + 0.5 * TS))
+        k3 = (dq + 0.5 * TS * k2[1], acc(q + 0.5 * TS * k2[0], dq + 0.5 * TS * k2[1], t + 0.5 * TS))
+        k4 = (dq + TS * k3[1], acc(q + TS * k3[0], dq + TS * k3[1], t + TS))
+        x = jm.state
+        out[k] = (t, qd - q, fa, x[L.FA_HAT], x[L.G_HAT_O], x[L.E2])
         q += TS / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
         dq += TS / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-    return out
+        if not abs(q) < 100.0:             # a law that ran away: keep what it did until here
+            out = out[:k + 1]
+            break
+    keys = ("t", "e", "fa", "fa_hat", "g_hat_o", "e2")
+    return {**{name: out[:, c] for c, name in enumerate(keys)}, "state": jm.state.copy()}
 
 
 @pytest.mark.parametrize("phi", [0.0, 0.05])
 def test_isolated_joint_estimates_its_fault_precisely(phi):
     jm, p = _module(PHI=phi)
-    out = _run(jm, p, fault=5.0, t_end=2.0)
-    t, e, fa, fhat = out[:, 0], out[:, 1], out[:, 2], out[:, 3]
+    r = single_joint(jm, p, 2.0, fault=5.0)
+    t, e, fa, fhat = r["t"], r["e"], r["fa"], r["fa_hat"]
     settled = t >= 1.2
     assert np.sqrt(np.mean((fhat[settled] - fa[settled]) ** 2)) < 0.05 * 5.0
     pre = (t > 0.2) & (t < 1.0)
@@ -64,17 +79,26 @@ def test_compensation_removes_the_fault_from_the_tracking_error():
     errs = {}
     for comp in (1.0, 0.0):
         jm, p = _module(PHI=0.05, COMPENSATE=comp)
-        out = _run(jm, p, fault=30.0, t_end=1.6)
-        t, e = out[:, 0], out[:, 1]
+        r = single_joint(jm, p, 1.6, fault=30.0)
+        t, e = r["t"], r["e"]
         errs[comp] = np.max(np.abs(e[(t >= 1.0) & (t < 1.6)]))
     assert errs[1.0] < 0.3 * errs[0.0]
 
 
 def test_observer_g_adaptation_moves_toward_the_true_input_gain():
-    """Eq (22) with its derived sign drives g-hat_io toward 1/M_true; the printed sign drives it away."""
+    """Eq (22) with its derived sign (D4) drives g-hat_io to 1/M_true; the printed sign (eta_go < 0)
+    drives it away, onto the upper projection bound 5 g_nom.
+
+    Measured (true inertia 1.4 x nominal, paper gains, 1 s): derived |g-hat - 1/M| = 4e-4, printed 4.4,
+    from an initial error of 0.30."""
     M_true = 1.4 * 0.9666
-    jm, p = _module(ETA_GO=5.0)
-    out = _run(jm, p, fault=0.0, t_end=1.0, true_mass=M_true)
-    g_end = np.mean(out[-1000:, 4])
-    g_true, g_nom = 1.0 / M_true, 1.0 / p[L.M_NOM]
-    assert abs(g_end - g_true) < 0.5 * abs(g_nom - g_true)
+    g_true = 1.0 / M_true
+    err = {}
+    for sign in (1.0, -1.0):
+        jm, p = _module(ETA_GO=sign * 5.0)
+        r = single_joint(jm, p, 1.0, true_mass=M_true)
+        err[sign] = abs(np.mean(r["g_hat_o"][-1000:]) - g_true)
+    g_nom = 1.0 / p[L.M_NOM]
+    assert err[1.0] < 0.01 * abs(g_nom - g_true)
+    assert err[-1.0] > 5.0 * abs(g_nom - g_true)
+    assert np.mean(r["g_hat_o"][-1000:]) == pytest.approx(5.0 * g_nom, rel=1e-3)
