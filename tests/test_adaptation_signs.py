@@ -35,6 +35,11 @@ def _weights(r, which: int):
     return r["state"][o[which]:o[which + 1]]
 
 
+def measured(law: str, **values) -> None:
+    """The figures docs/derivation.md quotes, printed by ``pytest -s tests/test_adaptation_signs.py``."""
+    print(f"{law}: " + ", ".join(f"{k} = {v:.3g}" for k, v in values.items()))
+
+
 def test_eq21_derived_sign_learns_the_model_error_printed_sign_runs_away():
     """D4, Eq (21): theta_fo' = +eta e_i2 sigma. Model error 3 dq + 4 sin q N m, no fault, 2.5 s, eta_fo = 3000.
 
@@ -47,6 +52,8 @@ def test_eq21_derived_sign_learns_the_model_error_printed_sign_runs_away():
         r = single_joint(jm, p, 2.5, extra=model_error)
         late = r["t"] >= r["t"][-1] - 1.0
         res[eta] = (_rms(r["fa_hat"][late] - r["fa"][late]), float(np.linalg.norm(_weights(r, 0))), r)
+    measured("Eq 21", false_estimate_rms_without=res[0.0][0], derived=res[3000.0][0], printed=res[-3000.0][0],
+             printed_weights=res[-3000.0][1])
     assert res[3000.0][0] < 0.4 * res[0.0][0]                 # the derived law takes over the model error
     assert res[-3000.0][0] > 5.0 * res[0.0][0]                # the printed one makes it worse than none
     assert res[-3000.0][1] > 100.0 * res[3000.0][1]           # by weights that grow without bound
@@ -64,6 +71,7 @@ def test_eq23_derived_sign_covers_a_disturbance_beyond_kappa2_printed_sign_canno
         r = single_joint(jm, p, 2.0, extra=lambda q, dq, t: 8.0 * np.sin(20.0 * t))
         late = r["t"] >= 1.0
         res[eta] = (_rms(r["e2"][late]), _rms(r["fa_hat"][late] - r["fa"][late]), _weights(r, 2))
+    measured("Eq 23", e2_rms_derived=res[1e4][0], printed=res[-1e4][0])
     assert res[1e4][0] * 20.0 < res[-1e4][0]
     assert res[1e4][1] * 5.0 < res[-1e4][1]
     assert np.all(res[-1e4][2] == 0.0) and res[1e4][2][0] == 10.0   # printed: pinned at 0; derived: at PO_MAX
@@ -80,6 +88,8 @@ def test_eq55_derived_sign_bounds_the_robust_weight_printed_sign_destabilizes():
         jm, p = _module(ETA_P=eta, RHO2=5.0, PHI=0.05, MU=100.0, COMPENSATE=0.0)
         r = single_joint(jm, p, 2.0, fault=30.0, onset=0.5)
         res[eta] = (_rms(r["e"][r["t"] >= 1.5]), _weights(r, 5))
+    measured("Eq 55", tracking_rms_derived=res[500.0][0], printed=res[-500.0][0],
+             printed_weight_min=float(np.min(res[-500.0][1])))
     assert res[500.0][0] * 20.0 < res[-500.0][0]
     assert np.all((res[500.0][1] >= 0.0) & (res[500.0][1] <= 20.0))
     assert np.min(res[-500.0][1]) < -100.0
@@ -95,6 +105,7 @@ def test_eq53_printed_sign_learns_flipped_sign_runs_away():
         jm, p = _module(ETA_F=eta, COMPENSATE=0.0, **{**GENTLE, "MU": 1.0})
         r = single_joint(jm, p, 2.0, extra=model_error)
         res[eta] = _rms(r["e"][r["t"] >= 1.0])
+    measured("Eq 53", tracking_rms_printed=res[300.0], flipped=res[-300.0])
     assert res[300.0] < 1e-4 and res[-300.0] > 0.1
 
 
@@ -112,6 +123,8 @@ def test_eq54_printed_sign_is_stable_flipped_sign_runs_to_the_bound():
         g0 = p[L.G_NOM] + wsum(_weights(r, 4), basis(jm.networks.g, 0.0))
         res[eta] = (_rms(r["e"][r["t"] >= 0.5]), g0)
     g_nom = p[L.G_NOM]
+    measured("Eq 54", g_hat_over_nominal_printed=res[100.0][1] / g_nom, flipped=res[-100.0][1] / g_nom,
+             tracking_rms_printed=res[100.0][0], flipped_rms=res[-100.0][0])
     assert abs(res[100.0][1] - g_nom) < 0.01 * g_nom
     assert res[-100.0][1] < 0.4 * g_nom
     assert res[100.0][0] * 100.0 < res[-100.0][0]
@@ -132,5 +145,6 @@ def test_d5_estimate_without_delta_hat_loses_a_constant_fault():
     printed = v2s / r["g_hat_o"]                                          # Eq (26) as printed
     err_d5 = _rms(r["fa_hat"][late] - r["fa"][late])
     err_printed = _rms(printed[late] - r["fa"][late])
+    measured("D5", estimate_error_rms=err_d5, without_delta_hat=err_printed)
     assert err_d5 * 5.0 < err_printed
     assert err_d5 < 0.02 * 5.0
