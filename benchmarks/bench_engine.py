@@ -67,7 +67,7 @@ def closed_loop(repeat: int = 7) -> dict:
     shared machine the speed drifts, and interleaving exposes both to the same drift."""
     import mujoco_arm
     sc = scenario.shipped("paper_config_a")
-    sim.simulate(sc.with_simulation(duration=0.01))
+    sim.simulate(sc.replace({"simulation.duration": 0.01, "faults": []}))
     best, best_mj, ratios = np.inf, np.inf, []
     for _ in range(repeat):
         tr = sim.simulate(sc)
@@ -91,7 +91,7 @@ def references() -> dict:
     tr = sim.simulate(sc)
     n = tr.steps
     res = {"short_run_steps": n}
-    paired = scenario.shipped("paper_config_a").with_simulation(duration=2.0)
+    paired = scenario.shipped("paper_config_a").replace({"simulation.duration": 2.0, "faults": []})
     for key, loop in (("numpy", NumpyReferenceLoop(sc)), ("python_scalar", ReferenceLoop(sc))):
         walls, ratios = [], []
         for _ in range(5):                   # each timing paired with a dftc run right after it
@@ -219,6 +219,7 @@ from dftc.metrics import run_metrics
 raw = scenario.shipped("paper_config_a").to_dict()
 raw["simulation"].pop("record_every", None)      # default recording (bounded)
 raw["simulation"]["duration"] = float(sys.argv[1])
+raw["faults"] = [f for f in raw["faults"] if f["onset"] < raw["simulation"]["duration"]]
 tr = sim.simulate(scenario.from_dict(raw))
 run_metrics(tr)
 # VmHWM: this process's own peak (ru_maxrss would carry over the parent's peak through fork + exec)
@@ -250,7 +251,7 @@ def compile_times() -> dict:
     with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
         env = dict(os.environ, DFTC_CACHE_DIR=cache)
         code = ("from dftc import scenario, sim; "
-                "sim.simulate(scenario.shipped('paper_config_a').with_simulation(duration=0.01))")
+                "sim.simulate(scenario.shipped('paper_config_a').replace({'simulation.duration': 0.01, 'faults': []}))")
         times = []
         for _ in range(2):
             t0 = time.perf_counter()

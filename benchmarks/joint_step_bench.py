@@ -26,7 +26,7 @@ def _replay(p, x, q, dq, qd, dqd, ddqd, fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc,
 
 def signals(duration: float = 2.0, joint: int = 0):
     """Recorded local signals of one joint of configuration A, with the reference at each sample."""
-    sc = scenario.shipped("paper_config_a").with_simulation(duration=duration)
+    sc = scenario.shipped("paper_config_a").replace({"simulation.duration": duration, "faults": []})
     tr = sim.simulate(sc)
     b = sim.build(sc)
     terms, counts, offsets = b.trajectory

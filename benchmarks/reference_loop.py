@@ -523,7 +523,7 @@ def _timings(duration: float = 0.05, repeat: int = 3) -> dict:
 
     from dftc import scenario
 
-    sc = scenario.shipped("paper_config_a").with_simulation(duration=duration)
+    sc = scenario.shipped("paper_config_a").replace({"simulation.duration": duration, "faults": []})
     ref = ReferenceLoop(sc)
     n = ref._default_samples()
     out = {}

@@ -305,7 +305,7 @@ def _timings(duration: float = 0.05, repeat: int = 3) -> dict:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from reference_loop import ReferenceLoop
 
-    sc = scenario.shipped("paper_config_a").with_simulation(duration=duration)
+    sc = scenario.shipped("paper_config_a").replace({"simulation.duration": duration, "faults": []})
     out = {}
     for name, loop in [("NumpyReferenceLoop.run_rk4", NumpyReferenceLoop(sc)),
                        ("ReferenceLoop.run_rk4", ReferenceLoop(sc))]:

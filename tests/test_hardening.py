@@ -73,7 +73,7 @@ def test_nesting_and_integers_beyond_the_schema_are_one_line_errors(tmp_path, ca
 
 def test_too_many_values_are_refused_before_they_are_walked():
     raw = raw_a()
-    raw["trajectory"][0]["sin"] = [[0.0, 1.0]] * 2_000_000     # 4 million terms
+    raw["trajectory"][0]["sin"] = [[0.0, 1.0]] * 100_000       # 300 000 values: refused before the terms
     assert "more than 200000 values" in refused(raw)
 
 
