@@ -41,8 +41,8 @@ FIGURE_OBSERVER = "torque_sensor"
 FIGURE_VARIANTS = (("dftc", "practical"), ("dftc_nocomp", "practical"), ("pid", NO_REGIME),
                    ("computed_torque", NO_REGIME), ("smc", NO_REGIME))
 FIGURE_WINDOW = (-0.5, 2.0)     # s around each faulty joint's own onset
-RUNS_PER_CALL = 8               # runs per simulate_many call (at least; more with more cores) ...
-BYTES_PER_CALL = 1 << 30        # ... as long as their recordings stay within this many bytes
+RUNS_PER_CALL = 8               # runs per simulate_many call (at least; more with more cores), as long
+                                # as their recordings stay within the scenario's simulation.max_record_mb
 HEAD = ("controller", "regime", "observer", "decentralized", "joint", "faulty")
 TAIL = ("tracking_max_transient", "detection_delay", "isolated_joint", "false_alarms", "post_pre_ratio",
         "post_pre_ratio_fault_free", "coupling_explained", "false_estimate_ratio", "completed")
@@ -199,14 +199,11 @@ def faulty_joints(sc: Scenario) -> dict[int, float]:
 
 
 def _runs_per_call(sc: Scenario, threads: int | None) -> int:
-    from .sim import build, record_every
-    b = build(sc)
-    every = record_every(sc, b.n_steps, b.ctrl_every)
-    samples = -(-((b.n_steps + b.ctrl_every - 1) // b.ctrl_every) // every)
-    per_run = 8 * (14 * sc.n_joints + 1) * samples
+    from .schema import record_bytes, recording
+    per_run = record_bytes(sc.n_joints, recording(sc.simulation)[3])
     cores = threads or numba.get_num_threads()
     want = max(RUNS_PER_CALL, cores)
-    fit = max(2, BYTES_PER_CALL // max(per_run, 1))
+    fit = max(2, int(sc.simulation["max_record_mb"] * 2 ** 20) // max(per_run, 1))
     return max(2, 2 * (min(want, fit) // 2))      # whole (variant, twin) pairs
 
 

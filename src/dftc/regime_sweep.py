@@ -40,11 +40,10 @@ def sweep(threads: int | None = None, names=PAPER, log=None) -> list[dict]:
     for name in names:
         if log:
             log(f"regime sweep on {name} ({len(PRESETS)} presets) ...")
-        runs = [_scenario(name, ch, c) for _, ch in PRESETS for c in ("dftc", "dftc_nocomp")]
-        traces = simulate_many(runs, threads)
-        for k, (label, changes) in enumerate(PRESETS):
-            tr, tn = traces[2 * k], traces[2 * k + 1]
-            j = min(runs[2 * k].faults, key=lambda f: f["onset"])["joint"] - 1
+        for label, changes in PRESETS:      # one pair at a time: only its rows are kept
+            runs = [_scenario(name, changes, c) for c in ("dftc", "dftc_nocomp")]
+            tr, tn = simulate_many(runs, threads)
+            j = min(runs[0].faults, key=lambda f: f["onset"])["joint"] - 1
             a, b = transient(tr)[j], transient(tn)[j]
             m = joint_metrics(tr)
             healthy = [x["tracking_rmse_post"] for x in m if not x["faulty"] and x["tracking_rmse_post"] is not None]
