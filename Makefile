@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
 
-.PHONY: reproduce test docs configurations evaluation bench clean
+.PHONY: reproduce test docs configurations evaluation bench clean fuzz mutants
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +24,17 @@ reproduce: $(VENV)/.installed
 
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest
+
+# the property-based fuzz tests (tests/test_fuzz_*.py) with thousands of random examples each;
+# failures are kept in .hypothesis/ and replayed first next time (make test runs few, derandomized)
+fuzz: $(VENV)/.installed-test
+	DFTC_HYPOTHESIS_PROFILE=fuzz $(BIN)/python -m pytest tests/test_fuzz_scenario.py tests/test_fuzz_expr.py \
+		tests/test_fuzz_urdf.py tests/test_fuzz_cli.py
+
+# each documented single-line mutant of src/ (tools/mutants.toml) against the tests named for it:
+# every one must be killed (about 10 min; the engine mutants recompile their own numba cache)
+mutants: $(VENV)/.installed-test
+	$(BIN)/python tools/mutants.py
 
 # regenerate docs/REPRODUCTION.md and docs/figures/ from the current code
 docs: $(VENV)/.installed

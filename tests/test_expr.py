@@ -151,6 +151,9 @@ REJECT = {
     "f'{q}'": "JoinedStr",
     "q and dq": "BoolOp",
     "1" + "0" * 400: "too large",
+    "1e999": "too large",
+    "q * 1e309": "too large",
+    "9" * 320 + ".0": "too large",
     "-" * 60 + "q": "nested",
     "q" + "+(q" * 40 + ")" * 40: "stack",
     "q\x00": "",
@@ -192,3 +195,21 @@ def test_module_never_executes_text():
     called = {n.func.id for n in ast.walk(tree)
               if isinstance(n, ast.Call) and isinstance(n.func, ast.Name)}
     assert not called & {"eval", "exec", "compile", "__import__"}
+
+
+@pytest.mark.parametrize("text", ["1if q else 2", "q is 1", "'\\d'", "0x1for"])
+def test_parse_prints_no_warnings(text):
+    """Python's SyntaxWarnings would be a second line beside the one-line error."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with pytest.raises(ExpressionError) as info:
+            parse(text)
+    assert not caught, [str(w.message) for w in caught]
+    assert "\n" not in str(info.value)
+
+
+def test_largest_finite_constant_is_kept():
+    p = parse("1.7976931348623157e308")
+    assert p.consts.tolist() == [1.7976931348623157e308]

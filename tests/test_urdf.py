@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -387,3 +388,107 @@ def test_other_errors(override, tip, needle):
 def test_not_a_robot_and_missing_file(tmp_path):
     assert "<robot>" in _error("<model/>")
     assert "nothing.urdf" in _error(tmp_path / "nothing.urdf")
+
+
+# ---------------------------------------------------------------------------
+# Hostile files and values: refused in one line, never read past a limit or expanded
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("value", ["-10", "0", "-0", "nan", "inf", "-inf", "1e400", "1e13", "", "ten"])
+@pytest.mark.parametrize("key", ["effort", "velocity"])
+def test_limit_that_is_not_a_finite_positive_number_is_refused_naming_the_joint(key, value):
+    limit = 'lower="-1.5" upper="1.5" effort="40" velocity="2.5"'.replace(
+        f'{key}="{"40" if key == "effort" else "2.5"}"', f'{key}="{value}"')
+    override = {"j3": joint("j3", "revolute", "sensor", "link3", "0.05 0 0.1", "0 0 0", "0 1 0", limit)}
+    msg = _error(synthetic_urdf(**override), tip_link="hand")
+    assert "joint 'j3'" in msg and key in msg, msg
+
+
+def test_limit_of_a_joint_off_the_arm_is_not_the_arms_business():
+    """The fixed base joint of the shipped Kinova has effort="0"; the locked cable joint may too."""
+    assert load_shipped("kinova").n == 6
+    override = {"j_cable": joint("cable_joint", "revolute", "link2", "cable", "0.1 0.1 0", "0.2 0 0", "1 0 0",
+                                 'lower="-1" upper="1" effort="-5" velocity="0"')}
+    assert load_urdf(synthetic_urdf(**override), tip_link="hand").n == 4
+
+
+def test_lower_above_upper_is_refused():
+    override = {"j1": joint("j1", "revolute", "mount", "link1", "0 0 0.1", "0 0 0.4", "0 0 1",
+                            'lower="2.5" upper="-2.5" effort="80" velocity="2.0"')}
+    msg = _error(synthetic_urdf(**override), tip_link="hand")
+    assert "joint 'j1'" in msg and "lower" in msg
+
+
+@pytest.mark.parametrize("override, needle", [
+    ({"link1": f'<link name="link1">{inertial(2e6)}</link>'}, "'link1' <mass> value= must be finite, of magnitude <= 1e+06"),
+    ({"link1": f'<link name="link1">{inertial(3.0, ixx=1e7)}</link>'}, "'link1' <inertia> ixx="),
+    ({"link1": f'<link name="link1">{inertial(3.0, xyz="0 0 1e4")}</link>'}, "'link1' <inertial> <origin xyz>"),
+    ({"j2": joint("j2", "continuous", "link1", "link2", "0 1e300 0", "0 0 0", "0 0 1")}, "'j2' <origin xyz>"),
+    ({"j2": joint("j2", "continuous", "link1", "link2", "0 0 0", "0 0 1e308", "0 0 1")}, "'j2' <origin rpy>"),
+    ({"j2": joint("j2", "continuous", "link1", "link2", axis="0 0 1e300")}, "'j2' <axis xyz>"),
+])
+def test_numbers_beyond_their_bounds_are_refused(override, needle):
+    """Bounded inputs: no product of them overflows while the links are combined."""
+    assert needle in _error(synthetic_urdf(**override), tip_link="hand")
+
+
+def test_binary_and_non_utf8_files_are_refused_in_one_line(tmp_path):
+    for name, data in {"latin1": synthetic_urdf().replace('"synthetic"', '"s\u00e9"').encode("latin-1"),
+                       "binary": bytes(range(256)) * 4, "utf16": synthetic_urdf().encode("utf-16")}.items():
+        path = tmp_path / f"{name}.urdf"
+        path.write_bytes(data)
+        assert "not UTF-8" in _error(path)
+    path = tmp_path / "utf16le.urdf"                # no BOM: valid UTF-8 bytes, NUL characters
+    path.write_bytes(synthetic_urdf().encode("utf-16-le"))
+    assert "NUL" in _error(path)
+    path = tmp_path / "bom.urdf"                    # a UTF-8 byte order mark is fine
+    path.write_bytes(b"\xef\xbb\xbf" + synthetic_urdf().encode("utf-8"))
+    assert load_urdf(path, tip_link="hand").n == 4
+
+
+def test_nul_does_not_cut_the_document_short():
+    text = synthetic_urdf().replace("</robot>", "\x00<link name='x'/></robot>")
+    assert "NUL character" in _error(text)
+
+
+def test_control_characters_from_the_file_stay_on_one_line():
+    override = {"j2": joint("j2", "revolute", "link1", "link&#10;&#13;2")}
+    msg = _error(synthetic_urdf(**override), tip_link="hand")
+    assert "'link\\n\\r2'" in msg
+
+
+def test_entities_are_refused_not_expanded():
+    lol = '<!DOCTYPE robot [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]>'
+    assert "DOCTYPE" in _error(synthetic_urdf().replace("<robot", lol + "<robot", 1))
+    ext = '<!DOCTYPE robot [<!ENTITY x SYSTEM "file:///etc/hostname">]>'
+    assert "DOCTYPE" in _error(synthetic_urdf().replace('<robot name="synthetic">', ext + '<robot name="&x;">'))
+
+
+def test_special_and_oversized_files_are_refused_before_reading(tmp_path):
+    from dftc.robot.urdf import MAX_BYTES
+
+    assert "not a regular file" in _error(tmp_path)
+    fifo = tmp_path / "arm.urdf"
+    os.mkfifo(fifo)                                 # opening it would block: refused on its stat
+    assert "not a regular file" in _error(fifo)
+    assert "not a regular file" in _error("/dev/zero")
+    big = tmp_path / "big.urdf"
+    with open(big, "wb") as fh:
+        fh.truncate(MAX_BYTES + 1)
+    assert f"{MAX_BYTES + 1} bytes (allowed: at most {MAX_BYTES})" in _error(big)
+
+
+def test_negative_effort_through_a_scenario_is_refused(tmp_path, capsys):
+    """effort="-10" used to pin every command at -10 N m and exit 0."""
+    from dftc import cli
+
+    text = shipped_urdf("ur5").read_text(encoding="utf-8").replace('effort="150.0"', 'effort="-10"', 1)
+    (tmp_path / "arm.urdf").write_text(text, encoding="utf-8")
+    scenario = (shipped_urdf("ur5").parent.parent / "scenarios" / "ur5_arm.toml").read_text(encoding="utf-8")
+    path = tmp_path / "arm.toml"
+    path.write_text(scenario.replace('urdf = "ur5"', 'urdf = "arm.urdf"'), encoding="utf-8")
+    assert cli.main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("dftc: error: robot.urdf: ")
+    assert "joint 'shoulder_pan_joint' <limit effort>" in err and "-10" in err

@@ -11,9 +11,11 @@ whitelist; it is never executed.  Allowed are:
 * calls with positional arguments only: ``sin cos tan exp log sqrt abs tanh
   atan sign`` (one argument) and ``min max atan2`` (two arguments).
 
-Anything else raises :class:`ExpressionError`, as do texts longer than
+Anything else raises :class:`ExpressionError` with a one-line message, as do
+numeric constants beyond the float range (``1e999``), texts longer than
 ``MAX_LENGTH`` characters, nesting deeper than ``MAX_DEPTH`` and programs
-needing more than ``STACK_SIZE`` stack slots.
+needing more than ``STACK_SIZE`` stack slots.  Python's syntax warnings are
+not shown.
 
 A parsed :class:`Program` is a flat postfix program that the numba function
 :func:`evaluate_program` runs; :meth:`Program.evaluate` is an independent pure
@@ -27,6 +29,7 @@ from __future__ import annotations
 
 import ast
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -103,9 +106,12 @@ class _Compiler:
                 raise ExpressionError(
                     f"constant {tok} is not allowed (allowed: int or float numbers)")
             try:
-                self.const(float(node.value))
+                value = float(node.value)
             except OverflowError:
-                raise ExpressionError(f"numeric constant {tok} is too large") from None
+                value = math.inf
+            if not math.isfinite(value):  # e.g. 1e999, or an integer beyond the float range
+                raise ExpressionError(f"numeric constant {tok} is too large (allowed: finite numbers)")
+            self.const(value)
         elif isinstance(node, ast.Name):
             if node.id in _VARIABLES:
                 self.emit(_VARIABLES[node.id])
@@ -171,7 +177,9 @@ def parse(text: str) -> Program:
     if not text.strip():
         raise ExpressionError("empty expression (expected e.g. '10*sin(2*q)*dq' or '8')")
     try:
-        tree = ast.parse(text.strip(), mode="eval")
+        with warnings.catch_warnings():  # e.g. "invalid decimal literal": the whitelist decides, silently
+            warnings.simplefilter("ignore")
+            tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
         where = f" at column {exc.offset}" if exc.offset else ""
         raise ExpressionError(f"invalid syntax in {text!r}{where}: {exc.msg}") from None

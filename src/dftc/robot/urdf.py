@@ -28,13 +28,23 @@ followed by ``buildReducedModel`` with the joints off the arm locked at 0):
   ``min_mass`` / ``min_inertia`` lift it.
 
 Every problem raises :class:`UrdfError` (a :class:`ValueError`) with a
-one-line message naming the element.
+one-line message naming the element: a file that is not a regular file, is
+larger than :data:`MAX_BYTES` or is not UTF-8 text; malformed XML; a
+``<!DOCTYPE>`` (entity declarations are refused, never expanded or fetched);
+a number that is not finite or exceeds its bound (:data:`MAX_LENGTH` m,
+:data:`MAX_MASS` kg, :data:`MAX_INERTIA` kg m^2, :data:`MAX_ANGLE` rad,
+:data:`MAX_NUMBER`); on a moving joint of the arm, an ``effort`` or
+``velocity`` limit that is not a finite number > 0 (a missing one means no
+limit) or ``lower > upper``.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import stat
 import xml.etree.ElementTree as ET
+from xml.parsers import expat
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path
@@ -52,7 +62,17 @@ __all__ = [
     "SHIPPED_URDFS",
     "shipped_urdf",
     "load_shipped",
+    "MAX_BYTES",
 ]
+
+#: Largest URDF accepted, in bytes (as a file or as text), checked before reading;
+#: the shipped arms are 10-15 kB.
+MAX_BYTES = 1 << 20
+
+# Bounds on the numbers of a URDF, so that no product of them overflows while
+# the links are combined: lengths [m], masses [kg], inertias [kg m^2], angles
+# [rad], and every other number (axis components, limits).
+MAX_LENGTH, MAX_MASS, MAX_INERTIA, MAX_ANGLE, MAX_NUMBER = 1e3, 1e6, 1e6, 1e3, 1e12
 
 MOVING_TYPES = ("revolute", "continuous")
 LOCKABLE_TYPES = ("fixed", "revolute", "continuous", "prismatic", "floating", "planar")
@@ -72,7 +92,12 @@ _SHIPPED_TIPS: dict[str, str | None] = {
 
 
 class UrdfError(ValueError):
-    """A URDF that cannot be read as a serial arm of revolute joints."""
+    """A URDF that cannot be read as a serial arm of revolute joints (a one-line message)."""
+
+    def __init__(self, message: str):
+        # names and values come from the file: escape line breaks and other control characters
+        super().__init__("".join(
+            c if c.isprintable() or c == " " else repr(c)[1:-1] for c in str(message)))
 
 
 @dataclass(frozen=True)
@@ -126,32 +151,45 @@ class _JointSpec:
         self.limit = limit
 
 
-def _floats(text: str | None, count: int, what: str, default: tuple[float, ...]) -> np.ndarray:
+def _floats(
+    text: str | None, count: int, what: str, default: tuple[float, ...], bound: float = MAX_NUMBER
+) -> np.ndarray:
     if text is None:
         return np.array(default, dtype=np.float64)
     parts = text.split()
     try:
         values = [float(s) for s in parts]
     except ValueError:
-        raise UrdfError(f"{what} must be {count} numbers, got {text!r}") from None
+        raise UrdfError(f"{what} must be {count} numbers, got {_show(text)}") from None
     if len(values) != count:
-        raise UrdfError(f"{what} must be {count} numbers, got {text!r}")
+        raise UrdfError(f"{what} must be {count} numbers, got {_show(text)}")
     arr = np.array(values, dtype=np.float64)
-    if not np.all(np.isfinite(arr)):
-        raise UrdfError(f"{what} must be finite, got {text!r}")
+    if not np.all(np.abs(arr) <= bound):  # also refuses inf and nan
+        raise UrdfError(f"{what} must be finite numbers of magnitude <= {bound:g}, got {_show(text)}")
     return arr
 
 
-def _float_attr(elem: ET.Element, attr: str, what: str, default: float | None) -> float | None:
+def _show(text: str, width: int = 60) -> str:
+    """repr of an attribute value cut to ``width`` characters, for one-line messages."""
+    r = " ".join(repr(text).split())
+    return r if len(r) <= width else r[: width - 3] + "..."
+
+
+def _float_attr(
+    elem: ET.Element, attr: str, what: str, default: float | None, bound: float = math.inf
+) -> float | None:
+    """A number attribute; nan is refused, and so is a magnitude above ``bound``."""
     text = elem.get(attr)
     if text is None:
         return default
     try:
         value = float(text)
     except ValueError:
-        raise UrdfError(f"{what} {attr}= must be a number, got {text!r}") from None
+        raise UrdfError(f"{what} {attr}= must be a number, got {_show(text)}") from None
     if math.isnan(value):
-        raise UrdfError(f"{what} {attr}= must be a number, got {text!r}")
+        raise UrdfError(f"{what} {attr}= must be a number, got {_show(text)}")
+    if not abs(value) <= bound:
+        raise UrdfError(f"{what} {attr}= must be finite, of magnitude <= {bound:g}, got {_show(text)}")
     return value
 
 
@@ -159,8 +197,8 @@ def _origin(elem: ET.Element, what: str) -> _Frame:
     o = elem.find("origin")
     if o is None:
         return _Frame.identity()
-    xyz = _floats(o.get("xyz"), 3, f"{what} <origin xyz>", (0.0, 0.0, 0.0))
-    rpy = _floats(o.get("rpy"), 3, f"{what} <origin rpy>", (0.0, 0.0, 0.0))
+    xyz = _floats(o.get("xyz"), 3, f"{what} <origin xyz>", (0.0, 0.0, 0.0), MAX_LENGTH)
+    rpy = _floats(o.get("rpy"), 3, f"{what} <origin rpy>", (0.0, 0.0, 0.0), MAX_ANGLE)
     return _Frame.from_origin(xyz, rpy)
 
 
@@ -171,19 +209,16 @@ def _read_inertial(link: ET.Element, name: str):
     if inertial is None:
         return 0.0, np.zeros(3), np.zeros((3, 3))
     mass_el = inertial.find("mass")
-    mass = 0.0 if mass_el is None else _float_attr(mass_el, "value", f"{what} <mass>", 0.0)
-    if not (math.isfinite(mass) and mass >= 0.0):
-        raise UrdfError(f"{what} <mass value> must be finite and >= 0, got {mass!r}")
+    mass = 0.0 if mass_el is None else _float_attr(mass_el, "value", f"{what} <mass>", 0.0, MAX_MASS)
+    if not mass >= 0.0:
+        raise UrdfError(f"{what} <mass value> must be >= 0, got {mass!r}")
     frame = _origin(inertial, f"{what} <inertial>")
     I = np.zeros((3, 3))
     inertia_el = inertial.find("inertia")
     if inertia_el is not None:
         vals = {}
         for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
-            v = _float_attr(inertia_el, key, f"{what} <inertia>", 0.0)
-            if not math.isfinite(v):
-                raise UrdfError(f"{what} <inertia {key}> must be finite, got {v!r}")
-            vals[key] = v
+            vals[key] = _float_attr(inertia_el, key, f"{what} <inertia>", 0.0, MAX_INERTIA)
         I = np.array(
             [
                 [vals["ixx"], vals["ixy"], vals["ixz"]],
@@ -220,13 +255,68 @@ def _read_joint(elem: ET.Element) -> _JointSpec:
     limit_el = elem.find("limit")
     if limit_el is not None:
         for key in ("lower", "upper", "effort", "velocity"):
-            v = _float_attr(limit_el, key, f"{what} <limit>", None)
+            v = _float_attr(limit_el, key, f"{what} <limit>", None)  # checked where used (_limits)
             if v is not None:
                 limit[key] = v
     return _JointSpec(name, type_, ends["parent"], ends["child"], _origin(elem, what), axis, limit)
 
 
+def _read_file(p: Path) -> str:
+    """The text of a URDF file: a regular file of at most MAX_BYTES, UTF-8 (checked before reading)."""
+    try:
+        info = os.stat(p)
+        if not stat.S_ISREG(info.st_mode):
+            raise UrdfError(f"cannot read URDF file '{p}': not a regular file")
+        if info.st_size > MAX_BYTES:
+            raise UrdfError(
+                f"URDF file '{p}' is {info.st_size} bytes (allowed: at most {MAX_BYTES})"
+            )
+        with open(p, "rb") as fh:
+            data = fh.read(MAX_BYTES + 1)
+    except OSError as exc:
+        raise UrdfError(f"cannot read URDF file '{p}': {exc.strerror or exc}") from None
+    except ValueError as exc:  # e.g. an embedded null byte in the path
+        raise UrdfError(f"cannot read URDF file {str(p)!r}: {exc}") from None
+    if len(data) > MAX_BYTES:  # grew while being read
+        raise UrdfError(f"URDF file '{p}' is larger than {MAX_BYTES} bytes")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise UrdfError(
+            f"URDF file '{p}' is not UTF-8 text ({exc.reason} at byte {exc.start})"
+        ) from None
+
+
+def _refuse_doctype(text: str, source: str) -> None:
+    """Refuse a document type declaration before ElementTree sees the text.
+
+    URDF needs no DTD; refusing it refuses every entity declaration, so no
+    entity is ever expanded (exponential or quadratic blow-up) or fetched.
+    """
+
+    def refuse(*_args):
+        raise UrdfError(
+            f"URDF in {source} has a <!DOCTYPE> declaration; DTDs and entities are not allowed"
+        )
+
+    parser = expat.ParserCreate()
+    parser.StartDoctypeDeclHandler = refuse
+    parser.EntityDeclHandler = refuse
+    try:
+        parser.Parse(text, True)
+    except expat.ExpatError:
+        pass  # reported with its position by the ElementTree parse
+
+
 def _parse(text: str, source: str):
+    if len(text) > MAX_BYTES:
+        raise UrdfError(f"URDF text is {len(text)} characters long (allowed: at most {MAX_BYTES})")
+    if "\x00" in text:  # not XML; the parser would stop reading there
+        raise UrdfError(
+            f"URDF in {source} holds a NUL character at offset {text.index(chr(0))} "
+            "(binary, or UTF-16/32 text? URDF must be UTF-8)"
+        )
+    _refuse_doctype(text, source)
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
@@ -379,10 +469,24 @@ def _weld(start: str, stop: _JointSpec | None, links, children, body: _Body | No
 
 
 def _limits(j: _JointSpec):
+    """(effort, velocity, (lower, upper) or None) of a moving joint of the arm, checked.
+
+    A missing ``effort`` or ``velocity`` means no limit (inf); a given one must be in
+    (0, MAX_NUMBER].  ``lower`` and ``upper`` may be infinite, but not in the wrong order.
+    """
+    what = f"joint '{j.name}' <limit"
+    for key in ("effort", "velocity"):
+        v = j.limit.get(key)
+        if v is not None and not 0.0 < v <= MAX_NUMBER:
+            raise UrdfError(
+                f"{what} {key}>: must be a number in (0, {MAX_NUMBER:g}] (leave it out for no limit), got {v!r}"
+            )
     effort = j.limit.get("effort", math.inf)
     velocity = j.limit.get("velocity", math.inf)
     if j.type == "revolute" and "lower" in j.limit and "upper" in j.limit:
         pos = (float(j.limit["lower"]), float(j.limit["upper"]))
+        if not pos[0] <= pos[1]:
+            raise UrdfError(f"{what} lower upper>: lower must be <= upper, got {pos[0]!r} > {pos[1]!r}")
     else:
         pos = None
     return float(effort), float(velocity), pos
@@ -413,20 +517,17 @@ def load_urdf(
     """
     if isinstance(path_or_text, PathLike) or not str(path_or_text).lstrip().startswith("<"):
         p = Path(path_or_text)
-        try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise UrdfError(f"cannot read URDF file '{p}': {exc.strerror or exc}") from None
+        text = _read_file(p)
         source = str(p)
     else:
         text = str(path_or_text)
         source = "<string>"
     min_mass = float(min_mass)
     min_inertia = float(min_inertia)
-    if not (math.isfinite(min_mass) and min_mass >= 0.0):
-        raise UrdfError(f"min_mass must be finite and >= 0, got {min_mass!r}")
-    if not (math.isfinite(min_inertia) and min_inertia >= 0.0):
-        raise UrdfError(f"min_inertia must be finite and >= 0, got {min_inertia!r}")
+    if not 0.0 <= min_mass <= MAX_MASS:
+        raise UrdfError(f"min_mass must be in [0, {MAX_MASS:g}], got {min_mass!r}")
+    if not 0.0 <= min_inertia <= MAX_INERTIA:
+        raise UrdfError(f"min_inertia must be in [0, {MAX_INERTIA:g}], got {min_inertia!r}")
 
     robot_name, links, joints = _parse(text, source)
     root, parent_joint, children = _tree(links, joints)
