@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import json
 import os
+import platform
 import subprocess
 import sys
 import tempfile
@@ -183,7 +184,7 @@ def batch(n_runs: int = 16, duration: float = 2.0, repeat: int = 7) -> dict:
         raw = json.loads(json.dumps(base))
         raw["name"] = f"batch_{k}"
         raw["simulation"]["duration"] = duration
-        raw["faults"][0].update(onset=0.5 + 0.1 * k, expression=exprs[k % len(exprs)])
+        raw["faults"][0].update(onset=0.5 + 0.09 * k, expression=exprs[k % len(exprs)])
         scs.append(scenario.from_dict(raw))
     singles = [sim.simulate(sc) for sc in scs]
     serial = np.inf
@@ -266,10 +267,21 @@ GOALS = [("numpy_over_dftc_paired_median", ">=", 200.0), ("dftc_over_mujoco_eule
          ("modular_6dof_real_time_factor", ">", 20.0)]
 
 
+def cpu_model() -> str:
+    """The processor's name as the system reports it."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def main() -> int:
     import numba
-    res = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0], "numpy": np.__version__,
-                       "numba": numba.__version__}}
+    res = {"machine": {"cpu": cpu_model(), "cpus": os.cpu_count(), "python": sys.version.split()[0],
+                       "numpy": np.__version__, "numba": numba.__version__}}
     for part in (closed_loop, references, uncompiled, joint_step, batch, scaling, memory, compile_times):
         t0 = time.perf_counter()
         res.update(part())
@@ -294,7 +306,9 @@ def readme_block(r: dict) -> str:
             ("scipy `solve_ivp` between samples, RK45 defaults", r["solve_ivp_us_per_step"]),
             ("python-control `input_output_response`", r["python_control_us_per_step"]),
             ("MuJoCo, same arm, Euler, PD torque, physics only", r["mujoco_euler_us_per_step"])]
-    lines = ["| configuration A closed loop | µs per 1e-4 s step | × dftc |", "|---|---|---|"]
+    m = r["machine"]
+    lines = [f"Machine: {m['cpu']}, {m['cpus']} cores, Python {m['python']}, numba {m['numba']}.", "",
+             "| configuration A closed loop | µs per 1e-4 s step | × dftc |", "|---|---|---|"]
     lines += [f"| {name} | {v:.3g} | {v / d:.3g} |" for name, v in rows]
     lines += [
         "",
@@ -346,7 +360,7 @@ def markdown(r: dict) -> str:
     lines = [
         "# Benchmark results", "",
         f"Regenerate with `make bench` (benchmarks/bench_engine.py). All numbers come from one run on one "
-        f"machine ({m['cpus']} cores, Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}); ratios "
+        f"machine ({m.get('cpu', 'cpu not recorded')}, {m['cpus']} cores, Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}); ratios "
         "compare numbers of that run. Configuration A's closed loop (plant + 2 observers + 2 controllers), "
         "dt = control period = 1e-4 s.", "",
         "## Closed loop, per simulated step of 1e-4 s", "",
