@@ -48,51 +48,8 @@ def budget(share: float) -> int:
     return max(2, round(settings.default.max_examples * share))
 
 
-# ----------------------------------------------------------------------------- TOML writing
-
-@dataclass(frozen=True)
-class RawToml:
-    """A TOML value written verbatim: integers beyond Python's int-to-str limit, 10 000-deep arrays."""
-    text: str
-
-
-def _toml_str(s: str) -> str:
-    out = ['"']
-    for c in s:
-        if c in '"\\':
-            out.append("\\" + c)
-        elif ord(c) < 0x20 or ord(c) == 0x7F:
-            out.append(f"\\u{ord(c):04x}")
-        else:
-            out.append(c)
-    return "".join(out) + '"'
-
-
-def toml_value(v) -> str:
-    if isinstance(v, RawToml):
-        return v.text
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return _toml_str(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{_toml_str(str(k))} = {toml_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(type(v))
-
-
-def toml_text(raw: dict) -> str:
-    """A table as TOML text, every sub-table inline (RawToml values verbatim)."""
-    return "".join(f"{_toml_str(str(k))} = {toml_value(v)}\n" for k, v in raw.items())
+# TOML writing: helpers.to_toml (re-exported for the fuzz tests)
+from helpers import RawToml, to_toml as toml_text  # noqa: E402,F401
 
 
 # ----------------------------------------------------------------------------- running the CLI

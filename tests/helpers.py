@@ -1,5 +1,5 @@
 """Small shared test utilities."""
-import json
+from dataclasses import dataclass
 
 from dftc import cli
 
@@ -16,23 +16,45 @@ def rk4(f, x0, dt, steps):
     return x
 
 
+@dataclass(frozen=True)
+class RawToml:
+    """A TOML value written verbatim: integers beyond Python's int-to-str limit, 10 000-deep arrays."""
+    text: str
+
+
+def _toml_str(s: str) -> str:
+    out = ['"']
+    for c in s:
+        if c in '"\\':
+            out.append("\\" + c)
+        elif ord(c) < 0x20 or ord(c) == 0x7F:
+            out.append(f"\\u{ord(c):04x}")
+        else:
+            out.append(c)
+    return "".join(out) + '"'
+
+
 def _toml_value(v) -> str:
+    if isinstance(v, RawToml):
+        return v.text
     if isinstance(v, bool):
         return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v)
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)            # nan, inf and -inf are TOML too
     if isinstance(v, str):
-        return json.dumps(v)  # JSON string escapes are valid TOML basic-string escapes
-    if isinstance(v, list):
+        return _toml_str(v)
+    if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, dict):
-        return "{" + ", ".join(f"{json.dumps(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
+        return "{" + ", ".join(f"{_toml_str(str(k))} = {_toml_value(x)}" for k, x in v.items()) + "}"
     raise TypeError(type(v))
 
 
 def to_toml(raw: dict) -> str:
-    """A scenario dict as TOML text (every table inline; enough for this schema)."""
-    return "".join(f"{json.dumps(k)} = {_toml_value(v)}\n" for k, v in raw.items())
+    """A scenario dict as TOML text, every sub-table inline (RawToml values verbatim)."""
+    return "".join(f"{_toml_str(str(k))} = {_toml_value(v)}\n" for k, v in raw.items())
 
 
 def run_main(argv, capsys):

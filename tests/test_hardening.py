@@ -16,7 +16,7 @@ import pytest
 
 from dftc import __version__, atomic, compile_notice, schema, sim
 from dftc._cache import engine_sources
-from dftc.scenario import Scenario, ScenarioError, from_dict, load, shipped
+from dftc.scenario import ScenarioError, from_dict, shipped
 
 from helpers import run_main, setter as _set, shortened
 
@@ -158,7 +158,7 @@ def test_version_licence_and_shipped_names(capsys):
 @pytest.mark.parametrize("threads", ["0", "-1", "1000"])
 def test_threads_are_checked_for_one_file_too(tmp_path, capsys, threads):
     cli_refuses(["run", "paper_config_a", "--threads", threads, "--out", tmp_path], capsys,
-                f"threads: must be a whole number in [1, ")
+                "threads: must be a whole number in [1, ")
     assert not any(tmp_path.iterdir())
 
 
