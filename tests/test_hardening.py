@@ -120,7 +120,7 @@ def test_a_run_shorter_than_one_control_period_is_refused():
 def test_record_memory_is_the_formula_and_is_checked_against_its_limit():
     sc = shortened(shipped("paper_config_b"), 0.5)
     b = sim.build(sc)
-    rec_t, rec = sim.record_buffers(b, sim.record_every(sc, b.n_steps, b.ctrl_every))
+    rec_t, rec = sim.record_buffers(b, sim.record_every(sc))
     n_rec = schema.recording(sc.simulation)[3]
     assert n_rec == 5000 and rec_t.nbytes + rec.nbytes == schema.record_bytes(4, n_rec) == 8 * (14 * 4 + 1) * 5000
     raw = raw_a()                             # 2e8 steps, every sample kept: 21 GiB

@@ -92,7 +92,7 @@ def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list
             raise BatchError(f"scenarios[{k}].robot: one batch runs one arm; its links or rotor inertias differ "
                              "from the first scenario's")
     B = len(built)
-    every = record_every(b0.scenario, b0.n_steps, b0.ctrl_every)
+    every = record_every(b0.scenario)
     rec_t, rec = record_buffers(b0, every, runs=(B,))
     faults = FaultTable.from_scenario([f for b in built for f in b.scenario.faults],
                                       [p for b in built for p in b.scenario.programs])

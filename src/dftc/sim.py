@@ -124,7 +124,7 @@ def initial_states(b: Built) -> np.ndarray:
     return js
 
 
-def record_every(sc: Scenario, n_steps: int, ctrl_every: int) -> int:
+def record_every(sc: Scenario) -> int:
     """Controller samples per recorded sample: the scenario's ``record_every``, or by default the
     smallest one that records at most ``max_samples`` samples (memory stays bounded)."""
     return recording(sc.simulation)[2]
@@ -204,7 +204,7 @@ def simulate(sc: Scenario) -> Trace:
     b = build(sc)
     sim = sc.simulation
     n = b.plant.n
-    every = record_every(sc, b.n_steps, b.ctrl_every)
+    every = record_every(sc)
     rec_t, rec = record_buffers(b, every)
     args = loop_inputs(b)
     tail = (b.networks.arrays(), b.q0, b.dq0, sim["dt"])
