@@ -18,7 +18,7 @@ from dftc import __version__, atomic, compile_notice, schema, sim
 from dftc._cache import engine_sources
 from dftc.scenario import ScenarioError, from_dict, shipped
 
-from helpers import run_main, setter as _set, shortened
+from helpers import run_main, setter as _set, shortened, to_toml
 
 
 def raw_a() -> dict:
@@ -52,7 +52,7 @@ def test_a_scenario_file_must_be_a_small_regular_utf8_file(tmp_path, capsys):
     cli_refuses(["validate", fifo], capsys, "not a regular file")
     big = tmp_path / "big.toml"
     big.write_text("# " + "x" * schema.MAX_FILE_BYTES + "\n")
-    cli_refuses(["validate", big], capsys, f"more than the {schema.MAX_FILE_BYTES}-byte limit")
+    cli_refuses(["validate", big], capsys, f"bytes (allowed: at most {schema.MAX_FILE_BYTES})")
     binary = tmp_path / "binary.toml"
     binary.write_bytes(b"name = \"a\"\n\xff\xfe\x00")
     cli_refuses(["validate", binary], capsys, "not UTF-8 text")
@@ -120,7 +120,7 @@ def test_a_run_shorter_than_one_control_period_is_refused():
 def test_record_memory_is_the_formula_and_is_checked_against_its_limit():
     sc = shortened(shipped("paper_config_b"), 0.5)
     b = sim.build(sc)
-    rec_t, rec = sim.record_buffers(b, sim.record_every(sc))
+    rec_t, rec = sim.record_buffers(b)
     n_rec = schema.recording(sc.simulation)[3]
     assert n_rec == 5000 and rec_t.nbytes + rec.nbytes == schema.record_bytes(4, n_rec) == 8 * (14 * 4 + 1) * 5000
     raw = raw_a()                             # 2e8 steps, every sample kept: 21 GiB
@@ -304,3 +304,47 @@ def test_the_readme_states_the_limits_the_schema_checks():
                          (schema.SIMULATION["max_record_mb"][1], "`simulation.max_record_mb` ({:g} MiB")]:
         text = words.format(value).replace(",", " ").replace("e+0", "e").replace("e+", "e")
         assert text in table, text
+
+
+def test_a_name_without_room_for_its_derived_names_is_refused_before_any_folder(tmp_path, capsys):
+    """compare's variants append up to 50 characters (README), the fault-free twin 8: a scenario
+    name of MAX_NAME - 49 characters runs `dftc run` but not `dftc compare`."""
+    from dftc.compare import check
+    from dftc.compare import variants as plan
+    from dftc.regimes import variant_name
+    longest = max(len(variant_name("", *v, faults=False)) for v in plan())
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert longest == 50 and f"variant names add up to {longest})" in readme
+    sc = shortened(shipped("paper_config_a"), 0.01, onset=0.005).replace("name", "a" * (schema.MAX_NAME - 49))
+    with pytest.raises(ScenarioError, match=rf"name: at most {schema.MAX_NAME - 50} characters here \('__"):
+        check(sc)
+    check(sc.replace("name", "a" * (schema.MAX_NAME - 50)))
+    p = tmp_path / "long.toml"
+    p.write_text(to_toml(sc.to_dict()))
+    cli_refuses(["compare", p, "--out", tmp_path / "cmp"], capsys, f"at most {schema.MAX_NAME - 50} characters")
+    assert not (tmp_path / "cmp").exists()
+    twin = sc.replace("name", "b" * (schema.MAX_NAME - 7))
+    p.write_text(to_toml(twin.to_dict()))
+    cli_refuses(["run", p, "--out", tmp_path / "run"], capsys, f"at most {schema.MAX_NAME - 8} characters here")
+    assert not (tmp_path / "run").exists()
+
+
+def test_the_comparison_figure_draws_at_most_max_rows_faulty_joints(tmp_path):
+    from dftc import plots
+    from dftc.comparison_plot import plot_comparison, reduce_curve
+    import matplotlib.pyplot as plt
+    t = np.linspace(0.0, 3.0, 301)
+    onsets = {j: 1.0 for j in range(1, 65)}
+    curve = reduce_curve(t, 1e-3 * np.sin(t), np.where(np.abs(t - 2.0) < 0.1, 1e7, np.cos(t)), True)
+    assert np.nanmax(curve["u"][2]) <= 1.0       # beyond DISPLAY_LIMIT: not drawn
+    seen = {}
+    real = plt.Figure.savefig
+
+    def spy(fig, *args, **kw):
+        seen["axes"] = len(fig.axes)
+        seen["title"] = fig._suptitle.get_text()
+        return real(fig, *args, **kw)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(plt.Figure, "savefig", spy)
+        plot_comparison([("dftc", {j: curve for j in onsets})], "many", onsets, "local", tmp_path / "c.png")
+    assert seen["axes"] == 2 * plots.MAX_ROWS and f"(the first {plots.MAX_ROWS} of 64)" in seen["title"]

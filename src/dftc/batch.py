@@ -16,8 +16,8 @@ from .engine.batch import run_batch
 from .faults import FaultTable
 from .robot.plant import local_array
 from .scenario import Scenario
-from .schema import record_bytes, recording
 from .compile_notice import compiling
+from .schema import record_bytes, recording
 from .sim import build, engine_kind, initial_states, make_trace, record_buffers, record_every
 from .trace import Trace
 
@@ -26,6 +26,13 @@ SHARED_SIMULATION = ("dt", "duration", "control_period", "record_every", "max_sa
 
 class BatchError(ValueError):
     """Scenarios that cannot share one batch; the message names the field."""
+
+
+def check_threads(threads: int | None) -> None:
+    """A thread count is None (all numba may use) or a whole number in [1, that]."""
+    limit = numba.config.NUMBA_NUM_THREADS
+    if threads is not None and not 1 <= threads <= limit:
+        raise BatchError(f"threads: must be a whole number in [1, {limit}] (the cores numba may use), got {threads}")
 
 
 def _check_compatible(scenarios: list[Scenario]) -> None:
@@ -81,9 +88,7 @@ def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list
     Each Trace's ``wall_time_s`` is its share of the call's wall time (wall time / B).
     """
     _check_compatible(scenarios)
-    limit = numba.config.NUMBA_NUM_THREADS
-    if threads is not None and not 1 <= threads <= limit:
-        raise BatchError(f"threads: must be a whole number in [1, {limit}] (the cores numba may use), got {threads}")
+    check_threads(threads)
     _check_memory(scenarios)
     built = [build(sc) for sc in scenarios]
     b0 = built[0]
@@ -93,7 +98,7 @@ def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list
                              "from the first scenario's")
     B = len(built)
     every = record_every(b0.scenario)
-    rec_t, rec = record_buffers(b0, every, runs=(B,))
+    rec_t, rec = record_buffers(b0, runs=(B,))
     faults = FaultTable.from_scenario([f for b in built for f in b.scenario.faults],
                                       [p for b in built for p in b.scenario.programs])
     fault_start = np.zeros(B + 1, dtype=np.int64)

@@ -14,15 +14,11 @@ from pathlib import Path
 
 from . import __version__
 from .scenario import SHIPPED
+from .textio import one_line
 
 EXIT_DIVERGED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
-
-
-def one_line(text: str) -> str:
-    """``text`` with every non-printable character (newlines included) escaped."""
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
 
 
 class _Parser(argparse.ArgumentParser):
@@ -92,18 +88,6 @@ def _load(ref: str):
     return load(ref)
 
 
-def _threads(args) -> None:
-    """--threads: a whole number of the cores numba may use (checked for every command that takes it)."""
-    threads = getattr(args, "threads", None)
-    if threads is None:
-        return
-    import numba
-    from .batch import BatchError
-    limit = numba.config.NUMBA_NUM_THREADS
-    if not 1 <= threads <= limit:
-        raise BatchError(f"threads: must be a whole number in [1, {limit}] (the cores numba may use), got {threads}")
-
-
 def _run(args) -> int:
     from .batch import BatchError, simulate_many
     from .outputs import write_run
@@ -140,12 +124,10 @@ def _run(args) -> int:
 
 
 def _compare(args) -> int:
-    from .compare import check, compare, diverged, summary, variant_of, variants
+    from .compare import check, compare, diverged, summary
     from .outputs import prepare_output
     sc = _load(args.scenario)
     check(sc, args.threads)
-    for v in variants():              # every variant's name and table, before a folder is made
-        variant_of(sc, *v, faults=False)
     prepare_output(args.out)
     rows = compare(sc, args.out, args.threads, log=print)
     print(summary(rows))
@@ -171,11 +153,11 @@ def _outputs(args) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    from .batch import BatchError
+    from .batch import BatchError, check_threads
     from .outputs import OutputError
     from .scenario import ScenarioError
     try:
-        _threads(args)
+        check_threads(getattr(args, "threads", None))   # every command that takes --threads
         _outputs(args)
         if args.command == "validate":
             sc = _load(args.scenario)

@@ -27,10 +27,10 @@ import numba
 import numpy as np
 
 from .atomic import replacing, write_text
-from .batch import BatchError, simulate_many
-from .metrics import (SETTLE_FROM, joint_metrics, max_abs, own_onsets, post_mask, pre_mask, rms, trace_windows,
-                      transient_mask)
-from .regimes import CONTROLLERS, variant
+from .batch import check_threads, simulate_many
+from .metrics import (SETTLE_FROM, joint_metrics, max_abs, own_onsets, post_mask, pre_mask, ratio, rms,
+                      trace_windows, transient_mask)
+from .regimes import CONTROLLERS, check_name_room, variant, variant_name
 from .scenario import OBSERVER_LEVELS, REGIMES, Scenario, ScenarioError
 from .trace import Trace
 
@@ -123,13 +123,8 @@ def post_pre_ratios(trace: Trace, windows_of: Trace | None = None) -> list[float
     with np.errstate(over="ignore", invalid="ignore"):
         e = trace.q_d - trace.q
     t = trace.t
-    return [_ratio(rms(e[post_mask(t, w), i]), rms(e[pre_mask(t, w), i]))
+    return [ratio(rms(e[post_mask(t, w), i]), rms(e[pre_mask(t, w), i]))
             for i, w in enumerate(trace_windows(trace, windows_of))]
-
-
-def _ratio(a, b):
-    a, b = _finite(a), _finite(b)
-    return _finite(a / b) if a is not None and b is not None and b > 0.0 else None
 
 
 def _run_fdi(trace: Trace, twin: Trace, settings: dict) -> list[dict]:
@@ -160,7 +155,7 @@ def rows_of_run(controller: str, regime: str, observer: str, trace: Trace, twin:
         j = m["joint"]
         false_est = None
         if not m["faulty"] and after.any() and peak is not None and peak > 0.0:
-            false_est = _ratio(max_abs(trace.f_a_hat[after, i]), peak)
+            false_est = ratio(max_abs(trace.f_a_hat[after, i]), peak)
         with np.errstate(over="ignore", invalid="ignore"):
             err = trace.f_a_hat[settled, i] - trace.f_a[settled, i]
         row = {"controller": controller, "regime": regime, "observer": observer,
@@ -169,7 +164,7 @@ def rows_of_run(controller: str, regime: str, observer: str, trace: Trace, twin:
         row.update({
             "tracking_max_transient": trans[i],
             **fdi[i],
-            "post_pre_ratio": _ratio(m["tracking_rmse_post"], m["tracking_rmse_pre"]),
+            "post_pre_ratio": ratio(m["tracking_rmse_post"], m["tracking_rmse_pre"]),
             "post_pre_ratio_fault_free": free_ratio[i],
             "coupling_explained": explained_share(err, trace.coupling[settled, i]),
             "false_estimate_ratio": _finite(false_est),
@@ -223,13 +218,12 @@ def _run_chunk(chunk, threads, onsets, curves, log) -> list[dict]:
 
 
 def check(sc: Scenario, threads: int | None = None) -> None:
-    """What compare() refuses before it runs or writes anything: a scenario without faults
-    (ScenarioError) and a thread count numba cannot use (BatchError)."""
+    """What compare() refuses before it runs or writes anything: a scenario without faults or whose
+    name leaves no room for its variants' (ScenarioError), a thread count numba cannot use (BatchError)."""
     if not sc.faults:
         raise ScenarioError("faults: compare needs at least one fault")
-    limit = numba.config.NUMBA_NUM_THREADS
-    if threads is not None and not 1 <= threads <= limit:
-        raise BatchError(f"threads: must be a whole number in [1, {limit}] (the cores numba may use), got {threads}")
+    check_threads(threads)
+    check_name_room(sc.name, max((variant_name(sc.name, *v, faults=False) for v in variants()), key=len))
 
 
 def compare(sc: Scenario, out_dir: str | Path, threads: int | None = None, log=None) -> list[dict]:
@@ -240,14 +234,16 @@ def compare(sc: Scenario, out_dir: str | Path, threads: int | None = None, log=N
     plan = variants()
     pairs = [(v, variant_of(sc, *v), variant_of(sc, *v, faults=False)) for v in plan]
     per_call = _runs_per_call(sc, threads)
+    from .plots import MAX_ROWS
     onsets = faulty_joints(sc)
+    shown = dict(list(onsets.items())[:MAX_ROWS])     # the figure's rows: only their curves are kept
     rows: list[dict] = []
     curves: dict[tuple, dict] = {}
     for start in range(0, len(pairs), per_call // 2):
         chunk = pairs[start:start + per_call // 2]
         if log:
             log(f"{sc.name}: variants {start + 1}-{start + len(chunk)} of {len(pairs)} ...")
-        rows += _run_chunk(chunk, threads, onsets, curves, log)
+        rows += _run_chunk(chunk, threads, shown, curves, log)
     out.mkdir(parents=True, exist_ok=True)
     write_rows(rows, out / "comparison.csv")
     write_text(out / "comparison.json", json.dumps({"scenario": sc.name, "rows": rows}, indent=2) + "\n")

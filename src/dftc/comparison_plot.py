@@ -4,7 +4,9 @@ One row per faulty joint, in the order the faults act: left, its tracking error 
 right, its control torque u [N m]; one colour per controller, all at one observer level, time
 [s] on each row's own axis. A signal that chatters at the sample rate is drawn as in plots.py:
 a light min-max band per short time bin and a line through the bin means. Samples that are
-not finite or beyond DRAW_LIMIT in magnitude (a diverged run) are left out of the drawing.
+not finite or beyond plots.DISPLAY_LIMIT in magnitude (a diverged run) are left out of the
+drawing, and at most plots.MAX_ROWS faulty joints are drawn (the first to be faulted; the title
+says how many there are).
 """
 from __future__ import annotations
 
@@ -17,11 +19,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .plots import DPI, WIDTH_IN, envelope  # noqa: E402
+from .plots import DISPLAY_LIMIT, DPI, MAX_ROWS, WIDTH_IN, envelope  # noqa: E402
 
 MAX_POINTS = 1500          # bins per curve
 SYMLOG_SPREAD = 20.0       # peak errors further apart than this: symmetric log scale for the error axis
-DRAW_LIMIT = 1e100         # larger magnitudes are not drawn
 ROW_IN = 2.6               # figure height per faulty joint
 HEADER_IN = 0.95           # title and legend
 _ONSET_STYLE = dict(color="0.25", linestyle=":", linewidth=1.3)
@@ -29,12 +30,12 @@ _ONSET_STYLE = dict(color="0.25", linestyle=":", linewidth=1.3)
 
 def reduce_curve(t, e, u, completed: bool) -> dict:
     """What the figure keeps of one controller's joint: envelope() of e and u (MAX_POINTS bins),
-    the peak |e| and the bin duration; drops samples beyond DRAW_LIMIT."""
+    the peak |e| and the bin duration; drops samples beyond DISPLAY_LIMIT."""
     t = np.asarray(t, dtype=float)
     out = {"completed": bool(completed), "bin_s": _bin_seconds(t)}
     for name, x in (("e", e), ("u", u)):
         x = np.asarray(x, dtype=float)
-        x = np.where(np.abs(np.nan_to_num(x, nan=np.inf)) <= DRAW_LIMIT, x, np.nan)
+        x = np.where(np.abs(np.nan_to_num(x, nan=np.inf)) <= DISPLAY_LIMIT, x, np.nan)
         out[name] = envelope(t, x, MAX_POINTS)
         if name == "e":
             finite = np.abs(x[np.isfinite(x)])
@@ -64,9 +65,9 @@ def _draw(ax, t_c, lo, hi, mean, color, label=None) -> None:
 def plot_comparison(curves: list[tuple[str, dict]], scenario: str, onsets: dict[int, float],
                     observer: str, path) -> Path:
     """``curves``: (label, {joint: reduce_curve(...)}) per controller; ``onsets``: each faulty
-    joint's own onset, in row order. Writes ``path`` (PNG)."""
+    joint's own onset, in row order; the first MAX_ROWS are drawn. Writes ``path`` (PNG)."""
     path = Path(path)
-    joints = list(onsets)
+    joints = list(onsets)[:MAX_ROWS]
     rows = max(1, len(joints))
     fig, axes = plt.subplots(rows, 2, figsize=(WIDTH_IN, HEADER_IN + ROW_IN * rows), dpi=DPI, squeeze=False)
     try:
@@ -102,6 +103,8 @@ def plot_comparison(curves: list[tuple[str, dict]], scenario: str, onsets: dict[
         note = f"\nlines: {bin_label} bin means; shaded: min\u2013max per bin" if bin_label else ""
         which = f"faulty joint {joints[0]}" if len(joints) == 1 else \
             "faulty joints " + ", ".join(str(j) for j in joints)
+        if len(onsets) > len(joints):
+            which += f" (the first {len(joints)} of {len(onsets)})"
         fig.suptitle(f"{scenario}: {which} under each controller, observer level {observer}{note}", fontsize=11)
         handles, labels = axes[0][0].get_legend_handles_labels()
         fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 1.0 - 0.5 / height),

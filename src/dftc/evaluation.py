@@ -12,6 +12,7 @@ from pathlib import Path
 
 from . import atomic
 from .compare import NO_REGIME, compare, variants
+from .metrics import own_onsets
 from .regimes import PRACTICAL
 from .scenario import PAPER, Scenario, shipped
 
@@ -80,12 +81,8 @@ def _f(x, spec=".3g") -> str:
 
 def _own_onsets(rows: list[dict]) -> dict[int, float]:
     """Each faulty joint's own onset (the fault_onset of its rows)."""
-    onset: dict[int, float] = {}
-    for r in rows:
-        if r["faulty"]:
-            o = r["fault_onset"] if r["fault_onset"] is not None else float("inf")
-            onset[r["joint"]] = min(o, onset.get(r["joint"], o))
-    return onset
+    faulty = [r for r in rows if r["faulty"]]
+    return own_onsets([r["joint"] for r in faulty], [r["fault_onset"] for r in faulty])
 
 
 def faulty_joints(rows: list[dict]) -> list[int]:

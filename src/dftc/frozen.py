@@ -14,38 +14,34 @@ def _refuse(self, *args, **kwargs):
     raise TypeError(_HINT)
 
 
-class FrozenDict(dict):
+class _Frozen:
+    """What both read-only containers share: pickling and copying give their plain contents."""
+
+    _plain: type = object
+
+    def __reduce__(self):
+        return (type(self), (self._plain(self),))
+
+    def __deepcopy__(self, memo):
+        return thaw(self)
+
+    def __copy__(self):
+        return self._plain(self)
+
+
+class FrozenDict(_Frozen, dict):
     """A dict that cannot be changed."""
 
+    _plain = dict
     __setitem__ = __delitem__ = __ior__ = clear = pop = popitem = setdefault = update = _refuse
 
-    def __reduce__(self):
-        return (FrozenDict, (dict(self),))
 
-    def __deepcopy__(self, memo):
-        return thaw(self)
-
-    def __copy__(self):
-        return dict(self)
-
-    def __hash__(self):
-        raise TypeError("unhashable type: 'FrozenDict'")
-
-
-class FrozenList(list):
+class FrozenList(_Frozen, list):
     """A list that cannot be changed."""
 
+    _plain = list
     __setitem__ = __delitem__ = __iadd__ = __imul__ = _refuse
     append = extend = insert = pop = remove = reverse = sort = clear = _refuse
-
-    def __reduce__(self):
-        return (FrozenList, (list(self),))
-
-    def __deepcopy__(self, memo):
-        return thaw(self)
-
-    def __copy__(self):
-        return list(self)
 
 
 def freeze(x):

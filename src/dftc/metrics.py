@@ -161,7 +161,9 @@ def settling_time(t: np.ndarray, err: np.ndarray, f: np.ndarray, onset: float) -
     return float(t[k] - onset)
 
 
-def _ratio(a: float | None, b: float | None) -> float | None:
+def ratio(a: float | None, b: float | None) -> float | None:
+    """a / b for finite a and b > 0, else None."""
+    a, b = _finite(a), _finite(b)
     return _finite(a / b) if a is not None and b is not None and b > 0.0 else None
 
 
@@ -188,7 +190,7 @@ def joint_metrics(trace: Trace, windows_of: Trace | None = None) -> list[dict]:
             "tracking_rmse_post": rms(e[post, i]),
             "tracking_max_post": max_abs(e[post, i]),
             "fault_estimate_rmse": rmse_f,
-            "fault_estimate_nrmse": _ratio(rmse_f, rms(trace.f_a[post, i])) if faulty else None,
+            "fault_estimate_nrmse": ratio(rmse_f, rms(trace.f_a[post, i])) if faulty else None,
             "fault_settling_time": settling_time(t, err_f[:, i], trace.f_a[:, i], onset) if faulty else None,
             "coupling_rms": rms(trace.coupling[:, i]),
             "torque_rms": rms(trace.u[:, i]),

@@ -244,13 +244,16 @@ def _onsets_by_time(trace: Trace) -> dict[float, list[int]]:
     return {o: sorted(out[o]) for o in sorted(out)}
 
 
+def _faulty_in_order(by_joint: dict[int, list[float]]) -> list[int]:
+    """The faulty joints, earliest onset first (ties: lower joint)."""
+    return sorted(by_joint, key=lambda j: (by_joint[j][0], j))
+
+
 def _rows(trace: Trace) -> list[int]:
     """The joints a per-joint figure shows, in joint order: at most MAX_ROWS, the faulty ones
     first (earliest onset first), then the others in order."""
     n = trace.n_joints
-    by_joint = _onsets_by_joint(trace)
-    faulty = sorted(by_joint, key=lambda j: (by_joint[j][0], j))
-    chosen = faulty[:MAX_ROWS]
+    chosen = _faulty_in_order(_onsets_by_joint(trace))[:MAX_ROWS]
     taken = set(chosen)
     for j in range(1, n + 1):
         if len(chosen) >= MAX_ROWS:
@@ -400,7 +403,7 @@ def plot_fault_estimates(trace: Trace, path) -> Path:
         return _no_joints(trace, path, "actuator fault estimates")
     by_joint = _onsets_by_joint(trace)
     if by_joint:
-        faulty = sorted(by_joint, key=lambda j: (by_joint[j][0], j))
+        faulty = _faulty_in_order(by_joint)
         joints, of, kind = sorted(faulty[:MAX_ROWS]), len(faulty), "faulty joints"
         what = "actual vs estimated actuator fault"
     else:

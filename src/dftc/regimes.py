@@ -21,6 +21,20 @@ PRACTICAL = {
 CONTROLLERS = ("dftc", "dftc_nocomp", "pid", "computed_torque", "smc")
 
 
+def variant_name(name: str, controller: str, regime: str, observer: str, faults: bool = True) -> str:
+    """The name of a variant of scenario ``name``: it says the controller, regime, observer level and
+    whether the faults were removed."""
+    tag = controller if not controller.startswith("dftc") else f"{controller}_{regime}"
+    return f"{name}__{tag}__{observer}" + ("" if faults else "__fault_free")
+
+
+def check_name_room(name: str, derived: str) -> None:
+    """``derived`` (``name`` with a suffix) fits the scenario name limit, or ScenarioError naming ``name``."""
+    if len(derived) > MAX_NAME:
+        raise ScenarioError(f"name: at most {MAX_NAME - (len(derived) - len(name))} characters here "
+                            f"({derived[len(name):]!r} is appended), got {len(name)}")
+
+
 def variant(sc: Scenario, controller: str, regime: str = "paper", observer: str = "local",
             faults: bool = True) -> Scenario:
     """``sc`` with one controller (CONTROLLERS), DFTC gain regime, observer level, and its faults
@@ -42,11 +56,8 @@ def variant(sc: Scenario, controller: str, regime: str = "paper", observer: str 
         ct["compensate"] = controller == "dftc"
     else:
         ct["kind"] = controller
-    tag = controller if not controller.startswith("dftc") else f"{controller}_{regime}"
-    name = f"{sc.name}__{tag}__{observer}" + ("" if faults else "__fault_free")
-    if len(name) > MAX_NAME:
-        raise ScenarioError(f"name: at most {MAX_NAME - (len(name) - len(sc.name))} characters for this variant "
-                            f"({name[len(sc.name):]!r} is appended), got {len(sc.name)}")
+    name = variant_name(sc.name, controller, regime, observer, faults)
+    check_name_room(sc.name, name)
     changes = {"controller": ct, "observer.level": observer, "name": name}
     if not faults:
         changes["faults"] = []

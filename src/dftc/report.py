@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .atomic import write_text
+from .metrics import ratio
 
 TRACKING_BOUND = 1e-3         # rad, the tracking requirement of a reproduction
 PRECISE_NRMSE = 0.05          # what "estimated precisely" is taken to mean
@@ -37,10 +38,6 @@ def _verdict(ok: bool) -> str:
 
 def _le(x, bound) -> bool:
     return x is not None and x <= bound
-
-
-def _ratio(a, b):
-    return a / b if a is not None and b is not None and b > 0.0 else None
 
 
 def _span(values) -> str:
@@ -125,9 +122,9 @@ def _claim3(res, names) -> list[str]:
         ff = {j["joint"]: j for j in free["joints"]}
         for j in _healthy(m):
             f0 = ff[j["joint"]] if same_windows else {"tracking_rmse_pre": None, "tracking_rmse_post": None}
-            ratio_f = _ratio(j["tracking_rmse_post"], j["tracking_rmse_pre"])
-            ratio_0 = _ratio(f0["tracking_rmse_post"], f0["tracking_rmse_pre"])
-            vs_free = _ratio(j["tracking_rmse_post"], f0["tracking_rmse_post"])
+            ratio_f = ratio(j["tracking_rmse_post"], j["tracking_rmse_pre"])
+            ratio_0 = ratio(f0["tracking_rmse_post"], f0["tracking_rmse_pre"])
+            vs_free = ratio(j["tracking_rmse_post"], f0["tracking_rmse_post"])
             ok &= vs_free is not None and abs(vs_free - 1.0) < INDEPENDENCE_BAND
             rows.append(f"| {n} | {j['joint']} | {_f(ratio_f)} | {_f(ratio_0)} | {_f(vs_free)} |")
     L = ["## Claim 3: the faulty joint's degradation does not reach the healthy joints", "",

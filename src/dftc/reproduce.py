@@ -10,7 +10,8 @@ from .atomic import write_text
 from .metrics import run_metrics
 from .outputs import json_safe, write_run
 from .report import write_report
-from .scenario import MAX_NAME, PAPER, Scenario, ScenarioError, shipped
+from .regimes import check_name_room
+from .scenario import PAPER, Scenario, shipped
 from .sim import build, simulate
 
 STEP_TOLERANCE = 0.05
@@ -19,9 +20,7 @@ STEP_TOLERANCE = 0.05
 def fault_free(sc: Scenario) -> Scenario:
     """The same scenario without its faults (name suffixed _nofault)."""
     name = sc.name + "_nofault"
-    if len(name) > MAX_NAME:
-        raise ScenarioError(f"name: at most {MAX_NAME - 8} characters for a run with faults (its fault-free twin "
-                            f"appends '_nofault'), got {len(sc.name)}")
+    check_name_room(sc.name, name)
     return sc.replace({"faults": [], "name": name})
 
 

@@ -9,9 +9,7 @@ steps, record memory) are checked before anything is built. Fault expressions ar
 from __future__ import annotations
 
 import math
-import os
 import re
-import stat
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -19,6 +17,7 @@ from pathlib import Path
 
 from . import expr
 from .frozen import FrozenList, freeze, thaw
+from .textio import read_text
 from .schema import (BASELINES, CONTROLLER, CONTROLLER_KINDS, FAULT_BASE, FAULT_KINDS, FDI, FRICTION,  # noqa: F401
                      GRAVITY_VECTOR, JOINT_MODULE, JOINT_PROPS, LINK_MODULE, MAX_FAULTS, MAX_FILE_BYTES,
                      MAX_JOINTS, MAX_MODULES, MAX_NAME, MAX_STEPS, NETWORKS, OBSERVER, OBSERVER_LEVELS, PLACEMENT,
@@ -83,8 +82,8 @@ class Scenario:
             changes = {changes: value}
         elif value is not _UNSET or not isinstance(changes, dict):
             raise TypeError("replace takes (path, value) or one dict {path: value}")
-        raw = thaw(self.given) if self.given else self.to_dict()
         filled = self.to_dict()
+        raw = thaw(self.given or filled)
         for path, v in changes.items():
             _set_path(raw, filled, path, thaw(v))
         return from_dict(raw, self.source)
@@ -354,31 +353,12 @@ def _urdf_path(ref: str, source: str) -> str:
     return str(p)
 
 
-def read_text_file(path: str | Path, what: str = "file", limit: int = MAX_FILE_BYTES) -> str:
-    """The UTF-8 text of a regular file of at most ``limit`` bytes; OSError/ValueError with one line
-    otherwise (a FIFO, a device or a folder is refused before it is opened)."""
-    p = Path(path)
-    st = os.stat(p)
-    if not stat.S_ISREG(st.st_mode):
-        raise ValueError(f"not a regular file (a {what} must be a file)")
-    if st.st_size > limit:
-        raise ValueError(f"{st.st_size} bytes, more than the {limit}-byte limit of a {what}")
-    with open(p, "rb") as fh:
-        data = fh.read(limit + 1)
-    if len(data) > limit:
-        raise ValueError(f"more than the {limit}-byte limit of a {what}")
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-
-
 def load(path: str | Path) -> Scenario:
     """Read and validate a scenario TOML file."""
     p = Path(path)
     where = show(str(p), 200).strip("'\"")
     try:
-        text_ = read_text_file(p, "scenario file")
+        text_ = read_text(p, "scenario file", MAX_FILE_BYTES)
     except OSError as exc:
         raise ScenarioError(f"{where}: cannot read file ({exc.strerror or exc})") from None
     except ValueError as exc:

@@ -12,6 +12,8 @@ import math
 import re
 from typing import Any, Callable
 
+from .textio import show
+
 ROBOT_MODELS = {"config_a": 2, "config_a_chain": 2, "config_b": 4}
 OBSERVER_LEVELS = ("local", "torque_sensor", "oracle")
 CONTROLLER_KINDS = ("dftc", "pid", "computed_torque", "smc")
@@ -35,16 +37,6 @@ _KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
 
 class ScenarioError(ValueError):
     """A scenario field is missing, unknown, of the wrong type or out of range."""
-
-
-def show(v: Any, width: int = 60) -> str:
-    """repr(v) cut to ``width`` characters, for one-line messages."""
-    try:
-        r = repr(v)
-    except Exception:            # noqa: BLE001 (a value whose repr fails still gets a message)
-        r = f"<{type(v).__name__}>"
-    r = " ".join(r.split())
-    return r if len(r) <= width else r[:width - 3] + "..."
 
 
 def check_tree(raw: Any) -> None:

@@ -8,7 +8,8 @@ import numpy as np
 
 from . import layout as L
 from . import trajectory as traj_mod
-from .engine.loop import DIVERGED, N_RECORDED, run_loop
+from .engine.loop import (BAD_COMMAND, BAD_ESTIMATE, N_RECORDED, OK, R_DQ, R_FA, R_FAHAT, R_Q, R_U,
+                          run_loop)
 from .faults import FaultTable
 from .joint import Networks
 from .rbf import RBFLayout
@@ -130,11 +131,10 @@ def record_every(sc: Scenario) -> int:
     return recording(sc.simulation)[2]
 
 
-def record_buffers(b: Built, every: int, runs: tuple = ()) -> tuple[np.ndarray, np.ndarray]:
-    """(rec_t (*runs, N), rec (*runs, 14, N, n)) for the loop: 8 (14 n + 1) N bytes per run,
-    N = ceil(samples / every)."""
-    n_samples = (b.n_steps + b.ctrl_every - 1) // b.ctrl_every
-    n_rec = (n_samples + every - 1) // every
+def record_buffers(b: Built, runs: tuple = ()) -> tuple[np.ndarray, np.ndarray]:
+    """(rec_t (*runs, N), rec (*runs, 14, N, n)) for the loop: schema.record_bytes per run, N the
+    recorded samples of schema.recording."""
+    n_rec = recording(b.scenario.simulation)[3]
     return np.zeros((*runs, n_rec)), np.zeros((*runs, N_RECORDED, n_rec, b.plant.n))
 
 
@@ -147,51 +147,50 @@ def loop_inputs(b: Built) -> tuple:
 def make_trace(b: Built, every: int, rec_t, rec, got: int, steps: int, status: int, bad: int,
                wall: float) -> Trace:
     """Wrap what the loop recorded (views, no copy) as a Trace; a run that stopped early gets
-    ``completed = False`` and a message with the time, the joint, why and the state it stopped in
-    (from the record slot after the kept samples when the loop could fill it, else the last sample)."""
-    from .engine import loop as lp
+    ``completed = False`` and the message of ``stop_message``."""
     sc = b.scenario
     sim = sc.simulation
-    message = ""
-    if status != lp.OK:
-        j, lim = bad, sim["divergence_limit"]
-        at = got if got < rec_t.shape[0] else -1          # the stop state, when the loop kept it
-        q, dq, u, fa, fh = (float(rec[r, at, j]) if at >= 0 else np.nan
-                            for r in (lp.R_Q, lp.R_DQ, lp.R_U, lp.R_FA, lp.R_FAHAT))
-        where = f"at q = {q:.4g} rad, dq = {dq:.4g} rad/s"
-        if status == lp.BAD_COMMAND:
-            why, state = "its torque command is not finite", f"the command u = {u:.4g} N m {where}"
-        elif status == lp.BAD_ESTIMATE:
-            why, state = "its fault estimate is not finite", f"the fault estimate f_a_hat = {fh:.4g} N m {where}"
-        else:
-            if not (np.isfinite(q) and np.isfinite(dq)):
-                why = "its state is not finite after a plant step"
-            elif abs(q) > lim:
-                why = f"|q| > {lim:g} rad after a plant step"
-            else:
-                why = f"|dq| > {100 * lim:g} rad/s after a plant step"
-            state = f"q = {q:.4g} rad, dq = {dq:.4g} rad/s under the command u = {u:.4g} N m and f_a = {fa:.4g} N m"
-            if at >= 0:
-                with np.errstate(invalid="ignore"):
-                    out = ~((np.abs(rec[lp.R_Q, at]) <= lim) & (np.abs(rec[lp.R_DQ, at]) <= 100 * lim))
-                others = [str(i + 1) for i in np.flatnonzero(out) if i != j]
-                if others:
-                    more = f" and {len(others) - 8} more" if len(others) > 8 else ""
-                    state += f" (also out of bounds: joint{'s' if len(others) > 1 else ''} {', '.join(others[:8])}{more})"
-        if at < 0:      # the record was full: the last sample is the nearest state kept
-            why = (f"|q| > {lim:g} rad or |dq| > {100 * lim:g} rad/s, or not finite"
-                   if status == DIVERGED else why)
-            state = (f"q = {rec[lp.R_Q, got - 1, j]:.4g} rad, dq = {rec[lp.R_DQ, got - 1, j]:.4g} rad/s, "
-                     f"u = {rec[lp.R_U, got - 1, j]:.4g} N m at the last sample" if got else "no sample recorded")
-        last = f", the last at t = {rec_t[got - 1]:.10g} s" if got else ""
-        message = (f"diverged at t = {steps * sim['dt']:.10g} s on joint {j + 1} ({why}); {state}; "
-                   f"the trace keeps the {got} samples before it{last}")
+    message = "" if status == OK else stop_message(b, rec_t, rec, got, steps, status, bad)
     signals = {name: rec[k, :got] for k, name in enumerate(SIGNALS)}
     return Trace(scenario=sc.name, dt=sim["dt"], control_period=sim["control_period"],
                  record_period=sim["control_period"] * every, duration=sim["duration"],
                  fault_joints=[f["joint"] for f in sc.faults], fault_onsets=[f["onset"] for f in sc.faults],
-                 t=rec_t[:got], signals=signals, completed=status == lp.OK, message=message,
+                 t=rec_t[:got], signals=signals, completed=status == OK, message=message,
                  wall_time_s=wall, steps=int(steps))
+
+
+def stop_message(b: Built, rec_t, rec, got: int, steps: int, status: int, j: int) -> str:
+    """When, on which joint, why and in what state a run stopped: the state is the one run_loop
+    left in the record slot after the kept samples, or the last kept sample if the record was full."""
+    lim = b.scenario.simulation["divergence_limit"]
+    bounds = f"|q| > {lim:g} rad or |dq| > {100 * lim:g} rad/s, or not finite"
+    why = {BAD_COMMAND: "its torque command is not finite", BAD_ESTIMATE: "its fault estimate is not finite"}
+    kept = got < rec_t.shape[0]
+    at = got if kept else got - 1
+    if at < 0:
+        why_, state = why.get(status, bounds), "no sample recorded"
+    else:
+        q, dq, u, fa, fh = (float(rec[r, at, j]) for r in (R_Q, R_DQ, R_U, R_FA, R_FAHAT))
+        pos = f"q = {q:.4g} rad, dq = {dq:.4g} rad/s"
+        if not kept:
+            why_, state = why.get(status, bounds), f"{pos}, u = {u:.4g} N m at the last sample"
+        elif status == BAD_COMMAND:
+            why_, state = why[status], f"the command u = {u:.4g} N m at {pos}"
+        elif status == BAD_ESTIMATE:
+            why_, state = why[status], f"the fault estimate f_a_hat = {fh:.4g} N m at {pos}"
+        else:
+            why_ = ("its state is not finite" if not (np.isfinite(q) and np.isfinite(dq)) else
+                    f"|q| > {lim:g} rad" if abs(q) > lim else f"|dq| > {100 * lim:g} rad/s") + " after a plant step"
+            state = f"{pos} under the command u = {u:.4g} N m and f_a = {fa:.4g} N m"
+            with np.errstate(invalid="ignore"):
+                out = ~((np.abs(rec[R_Q, at]) <= lim) & (np.abs(rec[R_DQ, at]) <= 100 * lim))
+            others = [str(i + 1) for i in np.flatnonzero(out) if i != j]
+            if others:
+                more = f" and {len(others) - 8} more" if len(others) > 8 else ""
+                state += f" (also out of bounds: joint{'s' if len(others) > 1 else ''} {', '.join(others[:8])}{more})"
+    last = f", the last at t = {rec_t[got - 1]:.10g} s" if got else ""
+    return (f"diverged at t = {steps * b.scenario.simulation['dt']:.10g} s on joint {j + 1} ({why_}); {state}; "
+            f"the trace keeps the {got} samples before it{last}")
 
 
 def engine_kind(b: Built) -> str:
@@ -205,7 +204,7 @@ def simulate(sc: Scenario) -> Trace:
     sim = sc.simulation
     n = b.plant.n
     every = record_every(sc)
-    rec_t, rec = record_buffers(b, every)
+    rec_t, rec = record_buffers(b)
     args = loop_inputs(b)
     tail = (b.networks.arrays(), b.q0, b.dq0, sim["dt"])
     # a zero-step call compiles the loop (or loads it from the disk cache) outside the timing

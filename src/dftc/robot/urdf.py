@@ -41,8 +41,6 @@ limit) or ``lower > upper``.
 from __future__ import annotations
 
 import math
-import os
-import stat
 import xml.etree.ElementTree as ET
 from xml.parsers import expat
 from dataclasses import dataclass
@@ -51,6 +49,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..schema import ANGLE, INERTIA, LENGTH, MASS, MAX_MAGNITUDE
+from ..textio import one_line, read_text, show
 from .chain import Chain, Link
 from .rigid import CompositeBody as _Body
 from .rigid import Frame as _Frame
@@ -69,10 +69,10 @@ __all__ = [
 #: the shipped arms are 10-15 kB.
 MAX_BYTES = 1 << 20
 
-# Bounds on the numbers of a URDF, so that no product of them overflows while
-# the links are combined: lengths [m], masses [kg], inertias [kg m^2], angles
+# Bounds on the numbers of a URDF, those of a scenario (schema.py), so that no product of them
+# overflows while the links are combined: lengths [m], masses [kg], inertias [kg m^2], angles
 # [rad], and every other number (axis components, limits).
-MAX_LENGTH, MAX_MASS, MAX_INERTIA, MAX_ANGLE, MAX_NUMBER = 1e3, 1e6, 1e6, 1e3, 1e12
+MAX_LENGTH, MAX_MASS, MAX_INERTIA, MAX_ANGLE, MAX_NUMBER = LENGTH, MASS, INERTIA, ANGLE, MAX_MAGNITUDE
 
 MOVING_TYPES = ("revolute", "continuous")
 LOCKABLE_TYPES = ("fixed", "revolute", "continuous", "prismatic", "floating", "planar")
@@ -95,9 +95,7 @@ class UrdfError(ValueError):
     """A URDF that cannot be read as a serial arm of revolute joints (a one-line message)."""
 
     def __init__(self, message: str):
-        # names and values come from the file: escape line breaks and other control characters
-        super().__init__("".join(
-            c if c.isprintable() or c == " " else repr(c)[1:-1] for c in str(message)))
+        super().__init__(one_line(message))   # names and values come from the file
 
 
 @dataclass(frozen=True)
@@ -160,19 +158,13 @@ def _floats(
     try:
         values = [float(s) for s in parts]
     except ValueError:
-        raise UrdfError(f"{what} must be {count} numbers, got {_show(text)}") from None
+        raise UrdfError(f"{what} must be {count} numbers, got {show(text)}") from None
     if len(values) != count:
-        raise UrdfError(f"{what} must be {count} numbers, got {_show(text)}")
+        raise UrdfError(f"{what} must be {count} numbers, got {show(text)}")
     arr = np.array(values, dtype=np.float64)
     if not np.all(np.abs(arr) <= bound):  # also refuses inf and nan
-        raise UrdfError(f"{what} must be finite numbers of magnitude <= {bound:g}, got {_show(text)}")
+        raise UrdfError(f"{what} must be finite numbers of magnitude <= {bound:g}, got {show(text)}")
     return arr
-
-
-def _show(text: str, width: int = 60) -> str:
-    """repr of an attribute value cut to ``width`` characters, for one-line messages."""
-    r = " ".join(repr(text).split())
-    return r if len(r) <= width else r[: width - 3] + "..."
 
 
 def _float_attr(
@@ -185,11 +177,11 @@ def _float_attr(
     try:
         value = float(text)
     except ValueError:
-        raise UrdfError(f"{what} {attr}= must be a number, got {_show(text)}") from None
+        raise UrdfError(f"{what} {attr}= must be a number, got {show(text)}") from None
     if math.isnan(value):
-        raise UrdfError(f"{what} {attr}= must be a number, got {_show(text)}")
+        raise UrdfError(f"{what} {attr}= must be a number, got {show(text)}")
     if not abs(value) <= bound:
-        raise UrdfError(f"{what} {attr}= must be finite, of magnitude <= {bound:g}, got {_show(text)}")
+        raise UrdfError(f"{what} {attr}= must be finite, of magnitude <= {bound:g}, got {show(text)}")
     return value
 
 
@@ -264,27 +256,11 @@ def _read_joint(elem: ET.Element) -> _JointSpec:
 def _read_file(p: Path) -> str:
     """The text of a URDF file: a regular file of at most MAX_BYTES, UTF-8 (checked before reading)."""
     try:
-        info = os.stat(p)
-        if not stat.S_ISREG(info.st_mode):
-            raise UrdfError(f"cannot read URDF file '{p}': not a regular file")
-        if info.st_size > MAX_BYTES:
-            raise UrdfError(
-                f"URDF file '{p}' is {info.st_size} bytes (allowed: at most {MAX_BYTES})"
-            )
-        with open(p, "rb") as fh:
-            data = fh.read(MAX_BYTES + 1)
+        return read_text(p, "URDF", MAX_BYTES)
     except OSError as exc:
-        raise UrdfError(f"cannot read URDF file '{p}': {exc.strerror or exc}") from None
-    except ValueError as exc:  # e.g. an embedded null byte in the path
-        raise UrdfError(f"cannot read URDF file {str(p)!r}: {exc}") from None
-    if len(data) > MAX_BYTES:  # grew while being read
-        raise UrdfError(f"URDF file '{p}' is larger than {MAX_BYTES} bytes")
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise UrdfError(
-            f"URDF file '{p}' is not UTF-8 text ({exc.reason} at byte {exc.start})"
-        ) from None
+        raise UrdfError(f"cannot read URDF file {show(str(p), 200)}: {exc.strerror or exc}") from None
+    except ValueError as exc:  # not a regular file, too large, not UTF-8
+        raise UrdfError(f"URDF file {show(str(p), 200)}: {exc}") from None
 
 
 def _refuse_doctype(text: str, source: str) -> None:
