@@ -304,6 +304,10 @@ def test_the_readme_states_the_limits_the_schema_checks():
                          (schema.SIMULATION["max_record_mb"][1], "`simulation.max_record_mb` ({:g} MiB")]:
         text = words.format(value).replace(",", " ").replace("e+0", "e").replace("e+", "e")
         assert text in table, text
+    from dftc import plots
+    flat = " ".join(readme.split())
+    assert (f"A figure shows at most {plots.MAX_ROWS} joints (the faulty ones first) and {plots.MAX_ONSETS} "
+            f"fault onsets per plot") in flat and f"Values beyond ±{plots.DISPLAY_LIMIT:.0e}".replace("e+0", "e") in flat
 
 
 def test_a_name_without_room_for_its_derived_names_is_refused_before_any_folder(tmp_path, capsys):
@@ -348,3 +352,26 @@ def test_the_comparison_figure_draws_at_most_max_rows_faulty_joints(tmp_path):
         mp.setattr(plt.Figure, "savefig", spy)
         plot_comparison([("dftc", {j: curve for j in onsets})], "many", onsets, "local", tmp_path / "c.png")
     assert seen["axes"] == 2 * plots.MAX_ROWS and f"(the first {plots.MAX_ROWS} of 64)" in seen["title"]
+
+
+def test_an_interrupted_command_exits_130_and_leaves_only_whole_files(tmp_path, capsys, monkeypatch):
+    from dftc import outputs
+    real = outputs.write_run
+    calls = []
+
+    def interrupted(trace, out_dir, **kw):         # the first run is written, then Ctrl-C
+        if calls:
+            raise KeyboardInterrupt
+        calls.append(trace.scenario)
+        return real(trace, out_dir, **kw)
+    monkeypatch.setattr(outputs, "write_run", interrupted)
+    a = shortened(shipped("paper_config_a"), 0.01).replace("name", "first")
+    files = []
+    for sc in (a, a.replace("name", "second")):
+        p = tmp_path / f"{sc.name}.toml"
+        p.write_text(to_toml(sc.to_dict()))
+        files.append(p)
+    code, out, err = run_main(["run", *files, "--out", tmp_path / "out", "--no-figures"], capsys)
+    assert code == 130 and err.strip() == "dftc: interrupted; every file written so far is complete"
+    assert sorted(p.name for p in (tmp_path / "out" / "first").iterdir()) == ["metrics.json", "trace.npz"]
+    assert not any((tmp_path / "out" / "second").iterdir())      # made before the runs, never written
