@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
 
-.PHONY: reproduce test docs configurations evaluation robustness bench clean fuzz mutants
+.PHONY: reproduce test docs configurations evaluation robustness campaign bench clean fuzz mutants
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -29,7 +29,7 @@ test: $(VENV)/.installed-test
 # failures are kept in .hypothesis/ and replayed first next time (make test runs few, derandomized)
 fuzz: $(VENV)/.installed-test
 	DFTC_HYPOTHESIS_PROFILE=fuzz $(BIN)/python -m pytest tests/test_fuzz_scenario.py tests/test_fuzz_expr.py \
-		tests/test_fuzz_urdf.py tests/test_fuzz_cli.py
+		tests/test_fuzz_urdf.py tests/test_fuzz_cli.py tests/test_fuzz_campaign.py
 
 # each documented single-line mutant of src/ (tools/mutants.toml) against the tests named for it:
 # every one must be killed (about 10 min; the engine mutants recompile their own numba cache)
@@ -51,6 +51,11 @@ evaluation: $(VENV)/.installed
 # every observer level and controller under the realistic preset, over many seeds -> docs/ROBUSTNESS.md
 robustness: $(VENV)/.installed
 	$(BIN)/dftc robustness --out $(OUT)/robustness --docs docs
+
+# the shipped fault campaign (both paper arms, every fault kind x magnitude x joint x controller x
+# observer level, 10 seeds) on a local Dask cluster -> docs/CAMPAIGNS.md
+campaign: $(VENV)/.installed
+	$(BIN)/dftc campaign campaign_paper --out $(OUT)/campaign --docs docs
 
 clean:
 	rm -rf $(OUT) .pytest_cache

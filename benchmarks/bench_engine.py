@@ -347,7 +347,14 @@ GOALS = [("numpy_over_dftc_paired_median", ">=", 200.0), ("dftc_over_mujoco_eule
          ("peak_mem_600s_mb", "<", 200.0), ("scaling_loglog_slope_n4_12", "<=", 2.0),
          ("modular_6dof_real_time_factor", ">", 20.0),
          ("realism_over_ideal_config_b_paired_median", "<=", 1.25),
-         ("realism_over_ideal_config_a_chain_paired_median", "<=", 1.25)]
+         ("realism_over_ideal_config_a_chain_paired_median", "<=", 1.25),
+         ("campaign_over_simulate_many", ">=", 0.85)]
+
+
+def campaign() -> dict:
+    """A campaign on a 2-worker LocalCluster against simulate_many on 2 threads (bench_campaign.py)."""
+    from bench_campaign import campaign_bench
+    return campaign_bench()
 
 
 def main(argv=None) -> int:
@@ -355,7 +362,7 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     res = {"machine": {"cpu": cpu_name(), "cpus": os.cpu_count(), "python": sys.version.split()[0],
                        "numpy": np.__version__, "numba": numba.__version__}}
-    for part in (closed_loop, references, uncompiled, joint_step, batch, realism, scaling, memory,
+    for part in (closed_loop, references, uncompiled, joint_step, batch, realism, campaign, scaling, memory,
                  compile_times):
         t0 = time.perf_counter()
         res.update(part())
@@ -406,6 +413,15 @@ def readme_block(r: dict) -> str:
         + ", ".join(f"{p['realistic_over_ideal_paired_median']:.2f} × ({p['arm']}, control period "
                     f"{p['control_period']:g} s)" for p in r["realism_pairs"])
         + " the ideal run's time per plant step (`realism_over_ideal_*`);",
+        f"- a campaign of {r['campaign_runs']} runs (+ their calibration runs) on a Dask LocalCluster of 2 worker "
+        f"processes: {r['campaign_steps_per_s_2workers']:.3g} scenario-steps per second, "
+        f"{r['campaign_over_simulate_many']:.2f} × `simulate_many` of the same runs on 2 threads "
+        f"(`campaign_over_simulate_many`); {r['campaign_overhead_ms_per_run']['total_ms']:.1f} ms per run on top of "
+        f"the simulation ({r['campaign_overhead_ms_per_run']['client_write_ms']:.2f} ms of it writing the parts); "
+        f"on 2 workers the wall time grows by {r['campaign_s_per_run_marginal_2workers'] * 1e3:.0f} ms per run "
+        f"(the campaign at {r['campaign_runs_double']} runs against {r['campaign_runs']}) over "
+        f"{r['campaign_s_fixed_2workers']:.1f} s fixed, and 1 worker takes {r['campaign_2workers_speedup']:.2f} × "
+        f"as long as 2; starting the LocalCluster takes {r['campaign_cluster_start_s']:.1f} s;",
         f"- compiling: {r['compile_s_first']:.1f} s for a short run in a new process with an empty cache "
         f"(`compile_s_first`), {r['compile_s_cached']:.1f} s in the next process (`compile_s_cached`), "
         "both process wall times with the imports.",
@@ -450,6 +466,34 @@ def realism_section(r: dict) -> list[str]:
         lines.append(f"| [{name}] | {v['us_per_step']:.3f} | {v['over_ideal']:.3f} | "
                      f"{v['over_ideal_paired_median']:.3f} |")
     return lines + [""]
+
+
+def campaign_section(r: dict) -> list[str]:
+    """RESULTS.md's lines on a campaign's throughput (benchmarks/bench_campaign.py)."""
+    o = r["campaign_overhead_ms_per_run"]
+    return [
+        "## Campaign on Dask", "",
+        f"The bench campaign of benchmarks/bench_campaign.py: {r['campaign_runs']} runs of configuration A under the "
+        f"realistic preset (3 s, 1 kHz) in {r['campaign_chunks']} chunks, with their calibration runs "
+        f"{r['campaign_scenarios_simulated']} scenarios and {r['campaign_plant_steps']:.3g} plant steps. The "
+        "reference is one `simulate_many` call over exactly those scenarios on 2 threads; the campaign runs on a "
+        "LocalCluster of 2 worker processes (1 thread each), started and warmed beforehand, and its time runs "
+        "until the last part is written.", "",
+        "| | wall [s] | scenario-steps per s | / reference |", "|---|---|---|---|",
+        f"| simulate_many, 2 threads | {r['campaign_reference_wall_s']:.2f} | {r['campaign_reference_steps_per_s']:.3g} | 1 |",
+        f"| campaign, 2 workers | {r['campaign_wall_s_2workers']:.2f} | {r['campaign_steps_per_s_2workers']:.3g} | "
+        f"{r['campaign_over_simulate_many']:.3f} |",
+        f"| campaign, 1 worker | {r['campaign_wall_s_1worker']:.2f} | "
+        f"{r['campaign_plant_steps'] / r['campaign_wall_s_1worker']:.3g} | "
+        f"{r['campaign_plant_steps'] / r['campaign_wall_s_1worker'] / r['campaign_reference_steps_per_s']:.3f} |",
+        f"| campaign, 2 workers, {r['campaign_runs_double']} runs | {r['campaign_wall_s_double']:.2f} | | |", "",
+        f"Overhead per run on top of the simulation: {o['total_ms']:.1f} ms of wall time in all; "
+        f"{o['worker_ms']:.1f} ms of worker time building scenarios and measuring; {o['client_write_ms']:.2f} ms of "
+        f"the client writing the Parquet parts. Cost against size on 2 workers: "
+        f"{r['campaign_s_per_run_marginal_2workers'] * 1e3:.1f} ms per additional run, "
+        f"{r['campaign_s_fixed_2workers']:.2f} s fixed per campaign (expanding, checking, scheduling the first "
+        f"chunks, the last chunk alone); starting a LocalCluster of 2 workers: {r['campaign_cluster_start_s']:.1f} s. "
+        f"Speedup of 2 workers over 1: {r['campaign_2workers_speedup']:.2f}.", ""]
 
 
 def markdown(r: dict) -> str:
@@ -516,6 +560,7 @@ def markdown(r: dict) -> str:
         f"Log-log slope from 4 to 12 joints: {r['scaling_loglog_slope_n4_12']:.2f} (2 would be n²). The shipped "
         f"6-DOF modular arm (modular_6dof, 10 s) runs {r['modular_6dof_real_time_factor']:.1f}× faster than real "
         "time on one core.", "",
+        *campaign_section(r),
         "## Memory and first-run cost", "",
         "| | value |", "|---|---|",
         f"| peak resident memory, 600 s run at dt = 1e-4, default recording [MiB] | {r['peak_mem_600s_mb']:.0f} |",

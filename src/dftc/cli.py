@@ -1,5 +1,5 @@
 """The command line: ``dftc run``, ``dftc reproduce``, ``dftc configurations``, ``dftc compare``,
-``dftc evaluate``, ``dftc validate``.
+``dftc evaluate``, ``dftc robustness``, ``dftc campaign`` (and ``dftc campaign replay``), ``dftc validate``.
 
 Bad input ends with one line on stderr that names the field and what is
 allowed, and exit code 2, before anything is simulated (the output folders are
@@ -81,10 +81,125 @@ def _parser() -> argparse.ArgumentParser:
     rb.add_argument("--docs", default=None, help="also write ROBUSTNESS.md and figures/ into this folder")
     rb.add_argument("--threads", type=int, default=None, help="cores (default: all)")
     rb.add_argument("--seeds", type=_seeds, default=20, help="seeds per variant (default: 20)")
+    cg = sub.add_parser("campaign", help="a fault campaign on Dask: FILE --out DIR (or: campaign replay DIR RUN)",
+                        description=(
+        "Run a campaign file (or a shipped campaign: " + ", ".join(_shipped_campaigns()) + "): every run of its "
+        "grid or random samples, in chunks on a Dask LocalCluster (or --scheduler), written to DIR as a "
+        "Parquet dataset (runs/, joints/, timing/) chunk by chunk, then DIR/summary.json, report.md and "
+        "figures/. Rerunning the same command after an interruption runs only what is missing. "
+        "`dftc campaign replay DIR RUN` re-runs one run and checks its row."))
+    cg.add_argument("campaign", help="campaign file (.toml) or a shipped campaign's name")
+    cg.add_argument("--out", required=True, help="the campaign's folder")
+    cg.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (tcp://host:8786); "
+                    "default: start a LocalCluster")
+    cg.add_argument("--workers", type=_positive, default=None,
+                    help="worker processes of the LocalCluster (default: one per core)")
+    cg.add_argument("--restart", action="store_true",
+                    help="discard the results of a different campaign in DIR and start over")
+    cg.add_argument("--keep-traces", type=_run_ids, default=frozenset(), metavar="IDS",
+                    help="keep trace.npz and metrics.json of these run ids (e.g. 0,5,10-20) in DIR/traces/")
+    cg.add_argument("--docs", default=None, help="also write CAMPAIGNS.md and figures/campaign/ into this folder")
+    cg.add_argument("--quiet", action="store_true", help="no progress bar (it is drawn only on a terminal)")
     v = sub.add_parser("validate", help="check a scenario file and exit", description=(
         "Parse and validate a scenario file; print its name and joint count, or the first problem."))
     v.add_argument("scenario")
     return p
+
+
+def _replay_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="dftc campaign replay", description=(
+        "Re-run one run of the campaign in DIR from its recorded axes and seed; write its trace, metrics.json "
+        "and figures into DIR/replay/<run name>/; compare its rows with the dataset's (exit 1 if they differ)."))
+    p.add_argument("dir", help="the campaign's folder (--out of dftc campaign)")
+    p.add_argument("run", type=_whole, help="the run id (column run_id)")
+    p.add_argument("--out", default=None, help="where to write the run (default: DIR/replay)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    return p
+
+
+def _shipped_campaigns() -> tuple:
+    from .campaign.spec import SHIPPED_CAMPAIGNS
+    return SHIPPED_CAMPAIGNS
+
+
+MAX_KEPT = 100_000
+
+
+def _whole(text: str) -> int:
+    if not text.isdigit() or len(text) > 18:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text!r}")
+    return int(text)
+
+
+def _positive(text: str) -> int:
+    if not text.isdigit() or not 1 <= int(text[:6]) <= 4096:
+        raise argparse.ArgumentTypeError(f"must be a whole number in [1, 4096], got {text!r}")
+    return int(text)
+
+
+def _run_ids(text: str) -> frozenset:
+    """``0,5,10-20``: run ids and inclusive ranges, at most MAX_KEPT in all."""
+    out: set = set()
+    for part in text.split(","):
+        lo, _, hi = part.strip().partition("-")
+        if not lo.isdigit() or (hi and not hi.isdigit()) or len(lo) > 9 or len(hi) > 9:
+            raise argparse.ArgumentTypeError(f"expected run ids and ranges such as 0,5,10-20, got {text!r}")
+        a, b = int(lo), int(hi) if hi else int(lo)
+        if b < a or len(out) + b - a + 1 > MAX_KEPT:
+            raise argparse.ArgumentTypeError(f"expected increasing ranges, at most {MAX_KEPT} runs, got {text!r}")
+        out.update(range(a, b + 1))
+    return frozenset(out)
+
+
+def _campaign(args) -> int:
+    from .campaign.execute import CampaignFailed, run_campaign
+    from .campaign.spec import resolve
+    from .outputs import prepare_output
+    from .schema import ScenarioError
+    c = resolve(args.campaign)
+    from .campaign.expand import count
+    n = count(c)
+    bad = sorted(r for r in args.keep_traces if r >= n)
+    if bad:
+        raise ScenarioError(f"--keep-traces: run {bad[0]} is not in the campaign (run ids 0..{n - 1})")
+    prepare_output(args.out)
+    if args.docs is not None:
+        prepare_output(args.docs, option="--docs")
+    log = None if args.quiet else (lambda m: print(m, file=sys.stderr))
+    try:
+        res = run_campaign(c, args.out, scheduler=args.scheduler, workers=args.workers, restart=args.restart,
+                           keep=args.keep_traces, progress=None if not args.quiet else False, log=log,
+                           docs=args.docs)
+    except CampaignFailed as exc:
+        print(f"dftc: {one_line(exc)}", file=sys.stderr)
+        return EXIT_DIVERGED
+    except KeyboardInterrupt:
+        print(f"dftc: interrupted; every chunk written so far in {args.out} is complete: run the same command "
+              "to finish", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    head = res["summary"]["overall"] if res["summary"] and "overall" in res["summary"] else None
+    print(f"{c.name}: {res['runs']} runs in {res['chunks']} chunks ({res['resumed']} found done, {res['ran']} run now) "
+          f"in {res['wall_s']:.1f} s -> {args.out}")
+    if head:
+        rec = head.get("recovery", {})
+        print(f"recovered: {rec.get('successes')} of {rec.get('n')}; summary: {Path(args.out) / 'summary.json'}, "
+              f"report: {Path(args.out) / 'report.md'}")
+    return 0
+
+
+def _replay(argv) -> int:
+    args = _replay_parser().parse_args(argv)
+    from .campaign.replay import replay
+    res = replay(args.dir, args.run, args.out, figures=not args.no_figures)
+    if not res["compared"]:
+        print(f"run {res['run_id']} ({res['scenario']}) written to {res['folder']}; the dataset has no row for it yet")
+        return 0
+    if res["mismatches"]:
+        print(f"dftc: run {res['run_id']}: the replay differs from the dataset in {', '.join(res['mismatches'])}",
+              file=sys.stderr)
+        return EXIT_DIVERGED
+    print(f"run {res['run_id']} ({res['scenario']}) reproduced bit for bit -> {res['folder']}")
+    return 0
 
 
 def _seeds(text: str) -> int:
@@ -179,11 +294,17 @@ def _outputs(args) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    replaying = argv[:2] == ["campaign", "replay"]
+    args = None if replaying else _parser().parse_args(argv)
     from .batch import BatchError, check_threads
     from .outputs import OutputError
     from .scenario import ScenarioError
     try:
+        if replaying:
+            return _replay(argv[2:])
+        if args.command == "campaign":
+            return _campaign(args)
         check_threads(getattr(args, "threads", None))   # every command that takes --threads
         _outputs(args)
         if args.command == "validate":

@@ -412,10 +412,15 @@ def _urdf_path(ref: str, source: str) -> str:
 
 def load(path: str | Path) -> Scenario:
     """Read and validate a scenario TOML file."""
+    return from_dict(read_toml(path), str(Path(path)))
+
+
+def read_toml(path: str | Path, what: str = "scenario file") -> dict:
+    """The parsed TOML of a regular file of at most MAX_FILE_BYTES; ScenarioError naming the file."""
     p = Path(path)
     where = show(str(p), 200).strip("'\"")
     try:
-        text_ = read_text(p, "scenario file", MAX_FILE_BYTES)
+        text_ = read_text(p, what, MAX_FILE_BYTES)
     except OSError as exc:
         raise ScenarioError(f"{where}: cannot read file ({exc.strerror or exc})") from None
     except ValueError as exc:
@@ -428,7 +433,7 @@ def load(path: str | Path) -> Scenario:
         raise ScenarioError(f"{where}: not valid TOML here (nested too deeply)") from None
     except ValueError as exc:    # e.g. an integer of more than 4300 digits
         raise ScenarioError(f"{where}: not valid TOML ({show(str(exc), 120)})") from None
-    return from_dict(raw, str(p))
+    return raw
 
 
 PAPER = ("paper_config_a", "paper_config_b")     # the paper's two simulations

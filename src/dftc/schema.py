@@ -39,21 +39,22 @@ class ScenarioError(ValueError):
     """A scenario field is missing, unknown, of the wrong type or out of range."""
 
 
-def check_tree(raw: Any) -> None:
-    """Nesting depth, size, key types, string lengths and integer range of a parsed scenario,
-    checked without recursion before any field is read."""
+def check_tree(raw: Any, what: str = "scenario", field_keys: bool = True) -> None:
+    """Nesting depth, size, key types, string lengths and integer range of a parsed scenario (or
+    campaign: ``what``), checked without recursion before any field is read. ``field_keys``: every
+    key is a field name (a campaign's keys may also be dotted field paths, checked later)."""
     stack = [("", raw, 0)]
     nodes = 0
     while stack:
         path, v, depth = stack.pop()
         nodes += 1
         if nodes > MAX_NODES:
-            raise ScenarioError(f"scenario: more than {MAX_NODES} values; the schema needs far fewer")
+            raise ScenarioError(f"{what}: more than {MAX_NODES} values; the schema needs far fewer")
         if depth > MAX_DEPTH:
             raise ScenarioError(f"{path}: nested deeper than {MAX_DEPTH} levels")
         if isinstance(v, dict):
             for k, x in v.items():
-                if not isinstance(k, str) or not _KEY.fullmatch(k):
+                if not isinstance(k, str) or (field_keys and not _KEY.fullmatch(k)):
                     raise ScenarioError(f"{path or 'scenario'}: {show(k)} is not a field name "
                                         "(ASCII letters, digits and '_')")
                 stack.append((f"{path}.{k}" if path else k, x, depth + 1))

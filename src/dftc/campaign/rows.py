@@ -1,0 +1,99 @@
+"""One run's rows (columns.py) from its Trace: metrics.json, detection, recovery.
+
+The same functions make a campaign's rows on a worker and a replay's rows on this machine, so a
+replay that simulates the same run gives the same rows bit for bit.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import fdi
+from ..metrics import max_abs, run_metrics
+from ..robustness import faulty_joint
+from .columns import JOINT, RUN
+
+METRIC_KEYS = ("faulty", "fault_onset",  # fault_onset is written as joint_fault_onset "tracking_rmse_pre", "tracking_rmse_post", "tracking_max_post",
+               "fault_estimate_rmse", "fault_estimate_nrmse", "fault_settling_time", "coupling_rms", "torque_rms",
+               "torque_tv")
+
+
+def calibration(trace, settings: dict) -> tuple[list[float] | None, str | None]:
+    """(thresholds, None) of one fault-free calibration run, or (None, why it calibrates nothing)."""
+    try:
+        return [float(x) for x in fdi.thresholds(trace, settings)], None
+    except ValueError as exc:
+        return None, str(exc)
+
+
+def combined(per_run: list[tuple]) -> tuple[np.ndarray | None, str | None]:
+    """The thresholds of several calibration runs (the largest per joint), or (None, the first reason)."""
+    for thr, why in per_run:
+        if thr is None:
+            return None, why
+    if not per_run:
+        return None, "no calibration run"
+    return np.max(np.asarray([t for t, _ in per_run], dtype=float), axis=0), None
+
+
+def recovery(trace, start: float, tolerance: float) -> list[tuple[float | None, bool]]:
+    """(max |q_d - q| over t >= start, within tolerance) per joint; (None, False) without samples
+    there or with a non-finite one, and not recovered where the run diverged."""
+    m = trace.t >= start
+    out = []
+    with np.errstate(over="ignore", invalid="ignore"):
+        e = trace.q_d[m] - trace.q[m]
+    for j in range(trace.n_joints):
+        err = max_abs(e[:, j]) if m.any() and np.isfinite(e[:, j]).all() else None
+        out.append((err, bool(trace.completed and err is not None and err <= tolerance)))
+    return out
+
+
+def _empty(keys) -> dict:
+    return {k: None for k in keys}
+
+
+def error_rows(axes: dict, run_id: int, chunk: int, name: str, n_joints: int, message: str) -> tuple[dict, list]:
+    """The rows of a run whose scenario could not be built."""
+    run = {**axes, **_empty(RUN), "run_id": run_id, "chunk": chunk, "scenario": name, "n_joints": n_joints,
+           "error": message, "completed": False, "recovered": False}
+    return run, [{**run, **_empty(JOINT), "joint": j + 1} for j in range(n_joints)]
+
+
+def measure(axes: dict, run_id: int, chunk: int, sc, trace, thresholds, why: str | None,
+            start: float, tolerance: float) -> tuple[dict, list]:
+    """(run row, joint rows) of one simulated run judged against ``thresholds`` (None: ``why``)."""
+    m = run_metrics(trace)
+    settings = sc.fdi
+    det = fdi.detect(trace, thresholds, settings) if thresholds is not None else None
+    fj, _ = faulty_joint(trace)
+    counted = trace.t >= float(settings["arm_after"])
+    rec = recovery(trace, start, tolerance)
+    errs = [e for e, _ in rec]
+    run = {**axes, "run_id": run_id, "chunk": chunk, "scenario": sc.name, "run": sc.run, "n_joints": sc.n_joints,
+           "error": None, "completed": bool(trace.completed), "message": trace.message or None,
+           "t_end": float(trace.t[-1]) if trace.t.size else None, "simulated_time": m["simulated_time"],
+           "dt": trace.dt, "control_period": trace.control_period, "record_period": trace.record_period,
+           "duration": trace.duration, "calibration_runs": int(settings["calibration_runs"]),
+           "calibrated": det is not None, "detection_skipped": why if det is None else None,
+           "isolated_joint": det["isolated_joint"] if det else None,
+           "false_alarms": det["false_alarms"] if det else None,
+           "monitored_s": float(np.count_nonzero(counted)) * trace.record_period,
+           "faulty_joint": fj, "detected": None, "isolated_correctly": None, "detection_delay": None,
+           "estimate_nrmse": m["joints"][fj - 1]["fault_estimate_nrmse"] if fj else None,
+           "recovery_from": float(start),
+           "recovery_error": None if any(e is None for e in errs) else max(errs),
+           "recovered": bool(trace.completed and all(ok for _, ok in rec))}
+    if det is not None and fj is not None:
+        delay = det["joints"][fj - 1]["detection_delay"]
+        run.update(detected=delay is not None, isolated_correctly=det["isolated_joint"] == fj, detection_delay=delay)
+    joints = []
+    for j, (jm, w) in enumerate(zip(m["joints"], m["windows"])):
+        d = det["joints"][j] if det else {}
+        joints.append({**run, "joint": j + 1, **{("joint_fault_onset" if k == "fault_onset" else k): jm[k] for k in METRIC_KEYS},
+                       "pre_start": w["pre"][0], "pre_end": w["pre"][1], "post_start": w["post"][0],
+                       "transient_start": w["transient"][0] if w["transient"] else None,
+                       "transient_end": w["transient"][1] if w["transient"] else None,
+                       "threshold": d.get("threshold"), "first_alarm": d.get("first_alarm"),
+                       "joint_detection_delay": d.get("detection_delay"),
+                       "joint_recovery_error": rec[j][0], "joint_recovered": rec[j][1]})
+    return run, joints
