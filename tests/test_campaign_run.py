@@ -163,12 +163,13 @@ def test_a_killed_client_resumes_and_runs_only_what_is_missing(campaign, referen
     f, c = campaign
     out = tmp_path / "killed_client"
     total = len(expand.chunks(c, expand.runs(c)))
-    proc = subprocess.Popen([str(BIN / "dftc"), "campaign", str(f), "--out", str(out), "--workers", "1", "--quiet"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    address, _ = cluster
+    proc = subprocess.Popen([str(BIN / "dftc"), "campaign", str(f), "--out", str(out), "--scheduler", address,
+                             "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     deadline = time.monotonic() + 240
     while time.monotonic() < deadline and proc.poll() is None and len(list((out / "runs").glob("part-*"))) < 2:
         time.sleep(0.02)
-    os.killpg(proc.pid, signal.SIGKILL)          # the client and its local cluster, at once
+    os.killpg(proc.pid, signal.SIGKILL)          # the client, mid-campaign
     proc.wait()
     before = sorted((out / "runs").glob("part-*.parquet"))
     assert 2 <= len(before) < total
@@ -178,7 +179,6 @@ def test_a_killed_client_resumes_and_runs_only_what_is_missing(campaign, referen
     (out / "runs" / part_name(missing[0])).write_bytes(b"PAR1 torn")
     (out / "joints" / part_name(missing[1])).write_bytes((reference / "joints" / part_name(missing[1])).read_bytes())
     kept = {p.name: p.stat().st_mtime_ns for p in before}
-    address, _ = cluster                         # resumed on another cluster: the results are the same
     assert main(["campaign", str(f), "--out", str(out), "--scheduler", address, "--quiet"]) == 0
     assert {p.name: p.stat().st_mtime_ns for p in before} == kept     # finished chunks were not run again
     assert run_ids(out) == list(range(expand.count(c)))

@@ -84,6 +84,7 @@ BAD = [
     ("axes/controller.k2", [[1.0]], "axes.controller.k2[0]: an axis value is a number, a string or true/false"),
     ("axes/controller.k2", [-5.0], "axes.controller.k2 = -5.0 on paper_config_a: controller.k2: must be >= 0"),
     ("axes/observer.level", ["local"], "axes.observer.level: set by axis observer"),
+    ("axes/faults[0].onset", [1.0], "axes.faults[0].onset: set by the fault axes"),
     ("axes/bad path!", [1], "axes.bad path!: not a scenario field path"),
     ("recovery", 1, "recovery: expected a table"),
     ("recovery/time", -1.0, "recovery.time: must be >= 0"),

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import logging
 import os
-import sys
 import time
 from pathlib import Path
 
@@ -51,7 +50,7 @@ def connect(scheduler, workers: int | None):
         raise ScenarioError(f"--scheduler: cannot reach a Dask scheduler at {scheduler!r} ({exc})") from None
 
 
-def _write_traces(store: Store, result: dict, c: Campaign) -> None:
+def _write_traces(store: Store, result: dict) -> None:
     from ..outputs import write_run
     for trace in result["traces"].values():
         write_run(trace, store.dir / "traces", figures=False)
@@ -63,8 +62,9 @@ def run_campaign(c: Campaign, out: str | Path, source_text: str | None = None, s
     """Run what is missing of campaign ``c`` in ``out``; write the summary when every chunk is done.
     ``source_text``: the campaign file's text, copied to DIR/campaign.toml (default: read from c.source
     when it is a file).
-    Returns {"runs", "chunks", "resumed" (chunks found done), "ran" (chunks run now), "wall_s" (all of it),
-    "chunks_wall_s" (until the last chunk was written; 0 if none ran), "write_s" (writing parts), "summary"}. ``on_chunk(done, total)`` is called after each chunk is written."""
+    Returns {"runs", "chunks", "resumed" (chunks found done), "ran" (chunks run now), "wall_s" (all
+    of it), "chunks_wall_s" (until the last chunk was written; 0 if none ran), "write_s" (writing
+    parts), "summary"}. ``on_chunk(done, total)`` is called after each chunk is written."""
     t0 = time.perf_counter()
     if source_text is None and Path(c.source).is_file():
         source_text = Path(c.source).read_text(encoding="utf-8")
@@ -93,7 +93,7 @@ def run_campaign(c: Campaign, out: str | Path, source_text: str | None = None, s
                     continue
                 result = fut.result()
                 w0 = time.perf_counter()
-                _write_traces(store, result, c)
+                _write_traces(store, result)
                 store.write_chunk(result, digest)
                 write_s += time.perf_counter() - w0
                 bar.advance(len(chunks[result["chunk"]]))
@@ -122,6 +122,3 @@ def finish(c: Campaign, store: Store, docs=None) -> dict:
     from .report_files import write_summary
     return write_summary(c, store, docs)
 
-
-def stderr_is_terminal() -> bool:
-    return sys.stderr.isatty()

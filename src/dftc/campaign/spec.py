@@ -220,7 +220,7 @@ def _axes(data, random: bool) -> tuple[dict, tuple]:
         else:
             axes[k] = _axis(where, v, checks[k], False, integers=k in ("seed", "fault_joint"))
     for path, v in _flatten("axes", rest, _is_sampler).items():
-        if path in RESERVED or path.split(".")[0] in ("faults",) or path in ("name",):
+        if path in RESERVED or path.startswith("faults"):
             raise ScenarioError(f"axes.{path}: set by {RESERVED.get(path, 'the fault axes')}; use that axis")
         axes[path] = _axis(f"axes.{path}", v, _scalar, random, integers=True)
         kinds_ = {"number" if isinstance(x, (int, float)) and not isinstance(x, bool) else type(x).__name__
