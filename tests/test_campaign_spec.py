@@ -262,3 +262,26 @@ def test_progress_bar_counts_runs_and_is_quiet_off_a_terminal():
     Progress(40, stream=quiet).advance(3)
     assert quiet.getvalue() == ""
     assert clock(3725.4) == "1:02:05"
+
+
+def test_the_example_campaign_files_in_docs_are_valid():
+    from pathlib import Path
+    files = sorted((Path(__file__).parents[1] / "docs" / "campaigns").glob("*.toml"))
+    assert len(files) >= 2
+    for f in files:
+        c = spec.load(f)
+        assert expand.count(c) == len(expand.runs(c)) > 0
+
+
+def test_the_breakdown_pools_continuous_and_many_valued_axes():
+    from dftc.campaign.report_files import breakdown
+    grid = spec.from_dict(with_("axes/fault_onset", [0.8, 1.0]))
+    assert breakdown(grid, expand.runs(grid)) == ["base", "controller", "observer", "regime", "fault_kind",
+                                                  "fault_magnitude", "fault_joint", "fault_onset"]
+    raw = with_("mode", "random")
+    raw.update(samples=50)
+    raw["axes"]["fault_onset"] = {"uniform": [0.5, 1.25]}
+    raw["axes"]["sensors.delay"] = {"from": 0, "to": 30}
+    c = spec.from_dict(raw)
+    assert breakdown(c, expand.runs(c)) == ["base", "controller", "observer", "regime", "fault_kind",
+                                            "fault_magnitude", "fault_joint"]

@@ -19,10 +19,18 @@ ALWAYS = ("base", "controller", "observer")
 FAULT = ("fault_kind", "fault_magnitude", "fault_joint")
 
 
+MAX_BREAKDOWN_VALUES = 20     # an axis with more values (or a continuous sampler) is not broken down by
+
+
 def breakdown(c: Campaign, runs: list[dict]) -> list[str]:
     """The axes each rate is broken down by: base, controller, observer, every other axis that takes
-    more than one value (but the seed), then fault kind, magnitude and joint (and onset when it varies)."""
+    more than one value (but the seed), then fault kind, magnitude and joint (and onset when it varies).
+    An axis drawn from a continuous sampler, or with more than MAX_BREAKDOWN_VALUES values, is pooled
+    (the magnitude is always kept: the envelope and the heatmaps order and bin it)."""
     def varies(k):
+        a = c.axes.get(k)
+        if a is not None and (a.kind in ("uniform", "loguniform") or a.size() > MAX_BREAKDOWN_VALUES):
+            return False
         return len({r[k] for r in runs if r[k] is not None}) > 1
     middle = [k for k in ("regime", "preset", *c.paths) if varies(k)]
     return [*ALWAYS, *middle, *FAULT, *(["fault_onset"] if varies("fault_onset") else [])]
@@ -62,19 +70,26 @@ def rerun_command(c: Campaign, store: Store) -> str:
     return f"dftc campaign {ref} --out {store.dir}"
 
 
-def write_summary(c: Campaign, store: Store, docs: str | Path | None = None, command: str | None = None) -> dict:
+def _figures(doc: dict, folder: Path) -> None:
+    """heatmap.figures into ``folder``, after removing the recovery figures an earlier summary left."""
     from .heatmap import figures
+    for old in folder.glob("recovery_*.png") if folder.is_dir() else ():
+        old.unlink()
+    figures(doc, folder)
+
+
+def write_summary(c: Campaign, store: Store, docs: str | Path | None = None, command: str | None = None) -> dict:
     from .report import document
     from .summary import summarize
     runs = store.read("runs").to_pylist()
     command = command or (COMMAND if docs is not None else rerun_command(c, store))
     doc = json_safe(summarize(runs, meta(c, store, runs, command)))
     write_text(store.dir / "summary.json", json.dumps(doc, indent=1) + "\n")
-    figures(doc, store.dir / "figures")
+    _figures(doc, store.dir / "figures")
     write_text(store.dir / "report.md", document(doc, image_prefix="figures/"))
     if docs is not None:
         d = Path(docs)
-        figures(doc, d / "figures" / "campaign")
+        _figures(doc, d / "figures" / "campaign")
         head, _, rest = document(doc, image_prefix="figures/campaign/").partition("\n")
         write_text(d / "CAMPAIGNS.md", f"{head}\n\n{docs_intro(c, doc)}\n{rest}")
     return doc
