@@ -130,10 +130,14 @@ def test_scheduler_and_two_worker_processes_give_the_same_dataset(campaign, refe
     f, _ = campaign
     address, _ = cluster
     out = tmp_path / "two"
-    done = subprocess.run([str(BIN / "dftc"), "campaign", str(f), "--out", str(out), "--scheduler", address],
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run([str(BIN / "dftc"), "campaign", str(f), "--out", str(out), "--scheduler", address,
+                           "--keep-traces", "3,5"], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert "\r[" not in done.stderr             # no progress bar without a terminal
+    kept = sorted(p.name for p in (out / "traces").iterdir())
+    assert kept == ["proc__run3", "proc__run5"]
+    metrics = json.loads((out / "traces" / "proc__run3" / "metrics.json").read_text())
+    assert metrics["detection"]["calibration_runs"] == 5 and (out / "traces" / "proc__run3" / "trace.npz").exists()
     for part in ("runs", "joints"):
         assert parts(out, part) == parts(reference, part)
     workers = {r["worker"] for r in pq.read_table(out / "timing").to_pylist()}
@@ -210,6 +214,14 @@ def test_replay_reproduces_a_row_bit_for_bit(campaign, reference, capsys):
     metrics = json.loads((reference / "replay" / name / "metrics.json").read_text())
     row = next(r for r in runs if r["run_id"] == rid)
     assert metrics["detection"]["isolated_joint"] == row["isolated_joint"]
+    # every per-joint metric of metrics.json (written by outputs.write_run) is in the joints rows, equal
+    joints = pq.read_table(reference / "joints", filters=[("run_id", "=", rid)]).sort_by("joint").to_pylist()
+    assert len(joints) == len(metrics["joints"]) == 2
+    for jm, jr, det in zip(metrics["joints"], joints, metrics["detection"]["joints"]):
+        for key, value in jm.items():
+            assert jr["joint_fault_onset" if key == "fault_onset" else key] == value, key
+        assert (jr["threshold"], jr["first_alarm"], jr["joint_detection_delay"]) == \
+            (det["threshold"], det["first_alarm"], det["detection_delay"])
     assert (reference / "replay" / name / "trace.npz").exists()
     # a row that was altered is caught
     store_file = reference / "runs" / part_name(row["chunk"])

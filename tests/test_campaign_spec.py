@@ -285,3 +285,32 @@ def test_the_breakdown_pools_continuous_and_many_valued_axes():
     c = spec.from_dict(raw)
     assert breakdown(c, expand.runs(c)) == ["base", "controller", "observer", "regime", "fault_kind",
                                             "fault_magnitude", "fault_joint"]
+
+
+def test_a_chunk_holds_every_metric_of_its_runs():
+    """run_chunk on a worker's terms: the rows carry every per-joint metric of metrics.py, equal to
+    those of the kept trace, and the run's detection against its own calibration runs."""
+    from dftc import fdi
+    from dftc.campaign.columns import AXES, JOINT, RUN
+    from dftc.campaign.work import run_chunk
+    from dftc.metrics import joint_metrics
+    raw = with_("set/simulation.duration", 2.4)
+    raw["axes"].update(controller=["dftc"], regime=["practical"], seed=[1], fault_kind=["bias"], fault_onset=[1.2],
+                       fault_magnitude={"bias": [5.0]}, fault_joint=[2])
+    c = spec.from_dict(raw)
+    rows = expand.runs(c)
+    assert len(rows) == 1
+    res = run_chunk(c, 0, [(0, rows[0])], frozenset({0}))
+    trace, calibration, settings = res["traces"][0]
+    joints = res["joints"].to_pylist()
+    assert res["joints"].column_names == [*AXES, *RUN, *JOINT]
+    for jm, jr in zip(joint_metrics(trace), joints):
+        assert jm["tracking_rmse_pre"] is not None and jm["tracking_rmse_post"] is not None
+        for key, value in jm.items():
+            assert jr["joint_fault_onset" if key == "fault_onset" else key] == value, key
+    report = fdi.report(trace, calibration, settings)
+    run = res["runs"].to_pylist()[0]
+    assert len(calibration) == settings["calibration_runs"] == run["calibration_runs"]
+    assert [j["threshold"] for j in joints] == report["thresholds"]
+    assert (run["isolated_joint"], run["false_alarms"]) == (report["isolated_joint"], report["false_alarms"])
+    assert run["detection_delay"] == report["joints"][1]["detection_delay"]

@@ -132,7 +132,7 @@ def _whole(text: str) -> int:
 
 
 def _positive(text: str) -> int:
-    if not text.isdigit() or not 1 <= int(text[:6]) <= 4096:
+    if not text.isdigit() or len(text) > 4 or not 1 <= int(text) <= 4096:
         raise argparse.ArgumentTypeError(f"must be a whole number in [1, 4096], got {text!r}")
     return int(text)
 
@@ -177,13 +177,11 @@ def _campaign(args) -> int:
         print(f"dftc: interrupted; every chunk written so far in {args.out} is complete: run the same command "
               "to finish", file=sys.stderr)
         return EXIT_INTERRUPTED
-    head = res["summary"]["overall"] if res["summary"] and "overall" in res["summary"] else None
+    rec = res["summary"]["overall"]["recovery"]
     print(f"{c.name}: {res['runs']} runs in {res['chunks']} chunks ({res['resumed']} found done, {res['ran']} run now) "
           f"in {res['wall_s']:.1f} s -> {args.out}")
-    if head:
-        rec = head.get("recovery", {})
-        print(f"recovered: {rec.get('successes')} of {rec.get('n')}; summary: {Path(args.out) / 'summary.json'}, "
-              f"report: {Path(args.out) / 'report.md'}")
+    print(f"recovered: {rec['successes']} of {rec['n']}; summary: {Path(args.out) / 'summary.json'}, "
+          f"report: {Path(args.out) / 'report.md'}")
     return 0
 
 
@@ -191,14 +189,15 @@ def _replay(argv) -> int:
     args = _replay_parser().parse_args(argv)
     from .campaign.replay import replay
     res = replay(args.dir, args.run, args.out, figures=not args.no_figures)
+    name = f"run {res['run_id']} ({res['scenario']})"
+    where = f" -> {res['folder']}" if res["folder"] else ": its scenario cannot be built (column error)"
     if not res["compared"]:
-        print(f"run {res['run_id']} ({res['scenario']}) written to {res['folder']}; the dataset has no row for it yet")
-        return 0
-    if res["mismatches"]:
-        print(f"dftc: run {res['run_id']}: the replay differs from the dataset in {', '.join(res['mismatches'])}",
-              file=sys.stderr)
+        print(f"{name}{where}; the dataset has no row for it yet")
+    elif res["mismatches"]:
+        print(f"dftc: {name}: the replay differs from the dataset in {', '.join(res['mismatches'])}", file=sys.stderr)
         return EXIT_DIVERGED
-    print(f"run {res['run_id']} ({res['scenario']}) reproduced bit for bit -> {res['folder']}")
+    else:
+        print(f"{name} reproduced bit for bit{where}")
     return 0
 
 
@@ -216,13 +215,8 @@ def _seeds(text: str) -> int:
 
 def _load(ref: str):
     """A scenario file, or a shipped scenario by name."""
-    from .scenario import SHIPPED, ScenarioError, load, shipped, show
-    if ref in SHIPPED and not Path(ref).exists():
-        return shipped(ref)
-    if not Path(ref).exists() and not ref.endswith(".toml") and "/" not in ref:
-        raise ScenarioError(f"scenario: {show(ref)} is neither a file nor a shipped scenario "
-                            f"(shipped: {', '.join(SHIPPED)})")
-    return load(ref)
+    from .scenario import resolve
+    return resolve(ref)
 
 
 def _run(args) -> int:

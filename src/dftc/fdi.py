@@ -103,6 +103,25 @@ def thresholds(fault_free: Trace | list[Trace], settings: dict) -> np.ndarray:
     return thr
 
 
+def calibrate(fault_free: Trace, settings: dict) -> tuple[list[float] | None, str | None]:
+    """(thresholds(), None) of one calibration run as floats, or (None, why it calibrates nothing)."""
+    try:
+        return [float(x) for x in thresholds(fault_free, settings)], None
+    except ValueError as exc:
+        return None, str(exc)
+
+
+def combine(per_run: list[tuple]) -> tuple[np.ndarray | None, str | None]:
+    """Several calibrate() results together: the largest threshold per joint (thresholds() of the
+    list), or (None, the first reason) if one calibrates nothing or there is none."""
+    if not per_run:
+        return None, "fdi: no fault-free run to calibrate the thresholds on"
+    for thr, why in per_run:
+        if thr is None:
+            return None, why
+    return np.max(np.asarray([thr for thr, _ in per_run], dtype=float), axis=0), None
+
+
 def detect(trace: Trace, thr: np.ndarray, settings: dict) -> dict:
     """Alarms, detection delays, isolation and false alarms of one run against thresholds ``thr``.
 

@@ -283,22 +283,6 @@ def tracking_after(trace, joint: int, start: float) -> float | None:
     return rms(e)
 
 
-def calibration_thresholds(trace, settings: dict) -> list[float] | None:
-    """fdi.thresholds of one calibration run, None where it calibrates nothing (it diverged)."""
-    try:
-        return [float(x) for x in fdi.thresholds(trace, settings)]
-    except ValueError:
-        return None
-
-
-def combined_thresholds(per_run: list) -> np.ndarray | None:
-    """The thresholds of several calibration runs together (fdi.thresholds of the list: the largest per
-    joint); None if there is none or one of them calibrates nothing."""
-    if not per_run or any(t is None for t in per_run):
-        return None
-    return np.max(np.asarray(per_run, dtype=float), axis=0)
-
-
 def measure(trace, thresholds: np.ndarray | None, settings: dict) -> dict:
     """The per-run quantities of the module docstring. Without thresholds (no calibration, or one
     that diverged) the FDI fields are None and ``calibrated`` is false."""
@@ -368,7 +352,7 @@ def simulate_unique(scenarios: dict[str, Scenario], reduce, threads=None, log=No
 
 def run_entries(entries: list[Entry], threads=None, log=None, calibrations: dict | None = None) -> tuple[list, dict]:
     """Simulate what ``entries`` need, each distinct run once, and return (rows, counts): one row per
-    entry, its labels and measure(). ``calibrations`` (run_key -> calibration_thresholds) is reused
+    entry, its labels and measure(). ``calibrations`` (run_key -> fdi.calibrate of that run) is reused
     and extended."""
     calibrations = {} if calibrations is None else calibrations
     need: dict[str, Scenario] = {}
@@ -377,7 +361,7 @@ def run_entries(entries: list[Entry], threads=None, log=None, calibrations: dict
             k = run_key(c)
             if k not in calibrations:
                 need.setdefault(k, c)
-    calibrations.update(simulate_unique(need, lambda sc, tr: calibration_thresholds(tr, sc.fdi), threads, log,
+    calibrations.update(simulate_unique(need, lambda sc, tr: fdi.calibrate(tr, sc.fdi), threads, log,
                                         "calibration runs"))
     runs: dict[str, Scenario] = {}
     judged_as: dict[str, set] = defaultdict(set)     # a run judged against several calibration sets keeps each
@@ -389,7 +373,7 @@ def run_entries(entries: list[Entry], threads=None, log=None, calibrations: dict
         keys.append((rk, cal))
 
     def reduce(sc, tr):
-        return {cal: measure(tr, combined_thresholds([calibrations[c] for c in cal]), sc.fdi)
+        return {cal: measure(tr, fdi.combine([calibrations[c] for c in cal])[0], sc.fdi)
                 for cal in judged_as[run_key(sc)]}
 
     measured = simulate_unique(runs, reduce, threads, log, "judged runs")

@@ -444,8 +444,26 @@ SHIPPED = ("paper_config_a", "paper_config_b", "modular_config_a", "modular_3dof
 
 def shipped(name: str) -> Scenario:
     """One of the scenario files that ship inside the package, by name."""
-    if name not in SHIPPED:
-        raise ScenarioError(f"scenario: unknown shipped scenario {show(name)} (shipped: {', '.join(SHIPPED)})")
-    ref = resources.files("dftc") / "scenarios" / f"{name}.toml"
-    with resources.as_file(ref) as p:
-        return load(p)
+    return packaged("scenario", name, SHIPPED, load)
+
+
+def resolve(ref: str) -> Scenario:
+    """A scenario file, or a shipped scenario by name."""
+    return name_or_file("scenario", ref, SHIPPED, shipped, load)
+
+
+def packaged(what: str, name: str, names: tuple, load_file):
+    """``load_file`` of the package's file ``<what>s/<name>.toml``, ``name`` one of ``names``."""
+    if name not in names:
+        raise ScenarioError(f"{what}: unknown shipped {what} {show(name)} (shipped: {', '.join(names)})")
+    with resources.as_file(resources.files("dftc") / f"{what}s" / f"{name}.toml") as p:
+        return load_file(p)
+
+
+def name_or_file(what: str, ref: str, names: tuple, by_name, by_path):
+    """The shipped ``what`` called ``ref`` when no file of that name is here, else the file ``ref``."""
+    if ref in names and not Path(ref).exists():
+        return by_name(ref)
+    if not Path(ref).exists() and not ref.endswith(".toml") and "/" not in ref:
+        raise ScenarioError(f"{what}: {show(ref)} is neither a file nor a shipped {what} (shipped: {', '.join(names)})")
+    return by_path(ref)

@@ -52,8 +52,8 @@ def connect(scheduler, workers: int | None):
 
 def _write_traces(store: Store, result: dict) -> None:
     from ..outputs import write_run
-    for trace in result["traces"].values():
-        write_run(trace, store.dir / "traces", figures=False)
+    for trace, calibration, settings in result["traces"].values():
+        write_run(trace, store.dir / "traces", figures=False, fault_free=calibration, fdi_settings=settings)
 
 
 def run_campaign(c: Campaign, out: str | Path, source_text: str | None = None, scheduler=None,

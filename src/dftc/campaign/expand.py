@@ -24,6 +24,7 @@ from ..schema import ScenarioError, show
 from .spec import FAULT_AXES, MAGNITUDE, Axis, Campaign
 
 S_SAMPLER = 201
+OUTER = ("controller", "regime", "observer", "preset", "seed")   # the standard axes but the fault's
 CHECKED_VALUES = 200       # values of one axis that check_runs builds a scenario for
 
 
@@ -265,12 +266,10 @@ def check_runs(c: Campaign) -> None:
                 raise ScenarioError(f"axes.fault_joint: {j} is not a joint of {base} ({sc0.n_joints} joints)")
         if any(k not in ("base", "none") for k in kinds) and onsets[0] is None:
             raise ScenarioError(f"axes.fault_onset: required ({base} has no fault to take the onset from)")
-        first = {"base": base}
-        for name in ("controller", "regime", "observer", "preset", "seed", *c.paths):
-            if name in c.axes or name not in c.paths:
-                first[name] = _checked(c.axes[name])[0] if name in c.axes else _value(c, base, name)
+        first = {"base": base, **{k: _checked(c.axes[k])[0] if k in c.axes else _value(c, base, k) for k in OUTER},
+                 **{p: _checked(c.axes[p])[0] for p in c.paths}}
         trials = []
-        for name in ("controller", "regime", "observer", "preset", "seed", *c.paths):
+        for name in (*OUTER, *c.paths):
             if name in c.axes:
                 trials += [(name, v, {**first, name: v}) for v in _checked(c.axes[name])]
         for kind in kinds:
@@ -287,11 +286,10 @@ def check_runs(c: Campaign) -> None:
                   (k0, _checked(c.axes["fault_magnitude"][k0])[0] if k0 in MAGNITUDE else None,
                    None if k0 == "none" else joints[0], onsets[0]))
         # first the axes' first values one by one onto the base and [set]: a problem names its axis
-        partial = {"base": base, **{k: _value(c, base, k) for k in ("controller", "regime", "observer", "preset",
-                                                                     "seed")}}
+        partial = {"base": base, **{k: _value(c, base, k) for k in OUTER}}
         quiet = ("none", None, None, onsets[0] if onsets[0] is not None else 0.0)
         steps = [("set", "(every run)", {**partial, "fault": quiet})]
-        for name in ("controller", "regime", "observer", "preset", "seed", *c.paths):
+        for name in (*OUTER, *c.paths):
             if name in c.axes:
                 partial = {**partial, name: first[name]}
                 steps.append((name, first[name], {**partial, "fault": quiet}))

@@ -1,9 +1,10 @@
 """``dftc campaign replay DIR RUN``: one run of a campaign again, from its recorded axes and seed.
 
-The campaign is rebuilt from the manifest (DIR/campaign.json holds it as parsed); its digest must equal the manifest's (the base
-scenarios and the code that fills them unchanged). The run and its calibration runs are simulated
-again, its trace, metrics.json and figures written to DIR/replay/, and its rows compared with the
-dataset's, column by column: a replay reproduces the rows bit for bit.
+The campaign is rebuilt from the manifest (DIR/campaign.json holds it as parsed); its digest must
+equal the manifest's (the base scenarios and the code that fills them unchanged). The run and its
+calibration runs are simulated again as a chunk of their own, by the code a worker runs; its trace,
+metrics.json and figures are written to DIR/replay/, and its rows compared with the dataset's,
+column by column: a replay reproduces the rows bit for bit.
 """
 from __future__ import annotations
 
@@ -13,17 +14,13 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from ..batch import simulate_many
 from ..outputs import prepare_output, write_run
-from ..reproduce import fault_free_runs
 from ..schema import ScenarioError
 from ..textio import show
 from . import expand
-from .columns import schemas
-from .rows import calibration, combined, measure
 from .spec import from_dict
 from .store import Store
-from .work import extra_types
+from .work import run_chunk
 
 
 def campaign_of(store: Store):
@@ -51,48 +48,40 @@ def _stored(store: Store, part: str, run_id: int) -> pa.Table:
 
 
 def replay(out: str | Path, run_id: int, replay_dir: str | Path | None = None, figures: bool = True) -> dict:
-    """Re-run run ``run_id`` of the campaign in ``out``. Returns {"run_id", "scenario", "folder",
+    """Re-run run ``run_id`` of the campaign in ``out`` as a chunk of its own (work.run_chunk, what a
+    worker runs). Returns {"run_id", "scenario", "folder" (None if its scenario cannot be built),
     "compared" (whether the dataset has the row), "mismatches" (column names), "completed"}."""
     store = Store(out)
     c, manifest = campaign_of(store)
     if isinstance(run_id, bool) or not isinstance(run_id, int) or not 0 <= run_id < manifest["runs"]:
         raise ScenarioError(f"RUN: must be a run id in [0, {manifest['runs'] - 1}], got {run_id!r}")
     axes = expand.runs(c)[run_id] if c.mode == "grid" else expand.sample(c, run_id)
-    sc = expand.scenario_of(c, axes, run_id)
-    cal = fault_free_runs(sc)
+    stored = {part: _stored(store, part, run_id) for part in ("runs", "joints")}
+    chunk = stored["runs"]["chunk"][0].as_py() if stored["runs"] is not None else -1
     folder = Path(replay_dir) if replay_dir is not None else store.dir / "replay"
-    prepare_output(folder, option="--replay-out")
-    traces = simulate_many([sc, *cal], threads=1)
-    trace, cal_traces = traces[0], traces[1:]
-    thr, why = combined([calibration(t, x.fdi) for t, x in zip(cal_traces, cal)])
-    stored_runs = _stored(store, "runs", run_id)
-    chunk = stored_runs["chunk"][0].as_py() if stored_runs is not None else -1
-    run_row, joint_rows = measure(axes, run_id, chunk, sc, trace, thr, why, expand.recovery_from(c, axes),
-                                  c.recovery["tolerance"])
-    write_run(trace, folder, figures=figures, fault_free=list(cal_traces), fdi_settings=sc.fdi)
-    run_schema, joint_schema = schemas(extra_types(c))
-    mine = {"runs": pa.Table.from_pylist([run_row], schema=run_schema),
-            "joints": pa.Table.from_pylist(joint_rows, schema=joint_schema)}
-    mismatches, compared = [], stored_runs is not None
-    for part in ("runs", "joints"):
-        theirs = stored_runs if part == "runs" else _stored(store, "joints", run_id)
-        if theirs is None:
-            compared = False
-            continue
-        theirs = theirs.replace_schema_metadata(None)
-        for name in mine[part].column_names:
-            a, b = mine[part].column(name), theirs.column(name) if name in theirs.column_names else None
-            if b is None or not a.equals(b.cast(a.type)) or not _same_bits(a, b):
-                mismatches.append(f"{part}.{name}")
-    return {"run_id": run_id, "scenario": sc.name, "folder": str(folder / sc.name), "compared": compared,
-            "mismatches": mismatches, "completed": trace.completed}
+    prepare_output(folder, option="--out")
+    mine = run_chunk(c, chunk, [(run_id, axes)], frozenset({run_id}))
+    row = mine["runs"].to_pylist()[0]
+    written = None
+    if run_id in mine["traces"]:
+        trace, calibration, settings = mine["traces"][run_id]
+        write_run(trace, folder, figures=figures, fault_free=calibration, fdi_settings=settings)
+        written = str(folder / trace.scenario)
+    mismatches = [f"{part}.{name}" for part in ("runs", "joints") if stored[part] is not None
+                  for name in mine[part].column_names if not _same(mine[part], stored[part], name)]
+    return {"run_id": run_id, "scenario": row["scenario"], "folder": written,
+            "compared": all(t is not None for t in stored.values()), "mismatches": mismatches,
+            "completed": row["completed"]}
 
 
-def _same_bits(a, b) -> bool:
-    """Float columns equal bit for bit (equals() already compares values exactly; this also tells
-    -0.0 from 0.0)."""
+def _same(mine: pa.Table, theirs: pa.Table, name: str) -> bool:
+    """Column ``name`` equal in both, floats bit for bit (equals() compares values exactly; the bits
+    also tell -0.0 from 0.0)."""
+    if name not in theirs.column_names:
+        return False
+    a, b = mine.column(name), theirs.column(name)
+    if not a.type.equals(b.type) or not a.equals(b):
+        return False
     if not pa.types.is_floating(a.type):
         return True
-    x = pc.cast(a, pa.float64()).to_numpy(zero_copy_only=False)
-    y = pc.cast(b, pa.float64()).to_numpy(zero_copy_only=False)
-    return x.tobytes() == y.tobytes()
+    return (pc.fill_null(a, 0.0).to_numpy().tobytes() == pc.fill_null(b, 0.0).to_numpy().tobytes())

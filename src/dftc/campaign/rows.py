@@ -12,27 +12,8 @@ from ..metrics import max_abs, run_metrics
 from ..robustness import faulty_joint
 from .columns import JOINT, RUN
 
-METRIC_KEYS = ("faulty", "fault_onset",  # fault_onset is written as joint_fault_onset "tracking_rmse_pre", "tracking_rmse_post", "tracking_max_post",
-               "fault_estimate_rmse", "fault_estimate_nrmse", "fault_settling_time", "coupling_rms", "torque_rms",
-               "torque_tv")
-
-
-def calibration(trace, settings: dict) -> tuple[list[float] | None, str | None]:
-    """(thresholds, None) of one fault-free calibration run, or (None, why it calibrates nothing)."""
-    try:
-        return [float(x) for x in fdi.thresholds(trace, settings)], None
-    except ValueError as exc:
-        return None, str(exc)
-
-
-def combined(per_run: list[tuple]) -> tuple[np.ndarray | None, str | None]:
-    """The thresholds of several calibration runs (the largest per joint), or (None, the first reason)."""
-    for thr, why in per_run:
-        if thr is None:
-            return None, why
-    if not per_run:
-        return None, "no calibration run"
-    return np.max(np.asarray([t for t, _ in per_run], dtype=float), axis=0), None
+# metrics.json's per-joint keys that a joints row names otherwise (the run's own columns hold these names)
+RENAMED = {"fault_onset": "joint_fault_onset"}
 
 
 def recovery(trace, start: float, tolerance: float) -> list[tuple[float | None, bool]]:
@@ -89,11 +70,20 @@ def measure(axes: dict, run_id: int, chunk: int, sc, trace, thresholds, why: str
     joints = []
     for j, (jm, w) in enumerate(zip(m["joints"], m["windows"])):
         d = det["joints"][j] if det else {}
-        joints.append({**run, "joint": j + 1, **{("joint_fault_onset" if k == "fault_onset" else k): jm[k] for k in METRIC_KEYS},
+        joints.append({**run, **{RENAMED.get(k, k): v for k, v in jm.items()},
                        "pre_start": w["pre"][0], "pre_end": w["pre"][1], "post_start": w["post"][0],
                        "transient_start": w["transient"][0] if w["transient"] else None,
                        "transient_end": w["transient"][1] if w["transient"] else None,
                        "threshold": d.get("threshold"), "first_alarm": d.get("first_alarm"),
                        "joint_detection_delay": d.get("detection_delay"),
                        "joint_recovery_error": rec[j][0], "joint_recovered": rec[j][1]})
-    return run, joints
+    return _exact(run, axes, RUN), [_exact(r, axes, {**RUN, **JOINT}) for r in joints]
+
+
+def _exact(row: dict, axes: dict, columns: dict) -> dict:
+    """``row`` if it holds exactly the axes and ``columns``: a metric that metrics.py adds or renames
+    is never dropped, nor a column left null, without a word."""
+    expected = set(axes) | set(columns)
+    if set(row) != expected:
+        raise KeyError(f"campaign rows: missing {sorted(expected - set(row))}, unknown {sorted(set(row) - expected)}")
+    return row

@@ -10,12 +10,11 @@ import hashlib
 import json
 import re
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 from .. import realism
 from ..regimes import CONTROLLERS
-from ..scenario import SHIPPED, Scenario, load as load_scenario, read_toml, shipped
+from ..scenario import SHIPPED, Scenario, load as load_scenario, name_or_file, packaged, read_toml, shipped
 from ..schema import (MAX_SEED, OBSERVER_LEVELS, REGIMES, ScenarioError, check_tree, integer,
                       name as check_name, num, show, text)
 
@@ -366,19 +365,9 @@ SHIPPED_CAMPAIGNS = ("campaign_smoke", "campaign_paper")
 
 def shipped_campaign(name: str) -> Campaign:
     """A campaign file that ships inside the package, by name."""
-    if name not in SHIPPED_CAMPAIGNS:
-        raise ScenarioError(f"campaign: unknown shipped campaign {show(name)} (shipped: {', '.join(SHIPPED_CAMPAIGNS)})")
-    ref = resources.files("dftc") / "campaigns" / f"{name}.toml"
-    with resources.as_file(ref) as p:
-        return load(p)
+    return packaged("campaign", name, SHIPPED_CAMPAIGNS, load)
 
 
 def resolve(ref: str) -> Campaign:
     """A campaign file, or a shipped campaign by name."""
-    if ref in SHIPPED_CAMPAIGNS and not Path(ref).exists():
-        return shipped_campaign(ref)
-    if not Path(ref).exists() and not ref.endswith(".toml") and "/" not in ref:
-        raise ScenarioError(f"campaign: {show(ref)} is neither a file nor a shipped campaign "
-                            f"(shipped: {', '.join(SHIPPED_CAMPAIGNS)})")
-    return load(ref)
-
+    return name_or_file("campaign", ref, SHIPPED_CAMPAIGNS, shipped_campaign, load)

@@ -6,10 +6,11 @@ DIR/runs/part-K.parquet, DIR/joints/part-K.parquet, DIR/timing/part-K.parquet   
 DIR/traces/<run name>/   trace.npz and metrics.json of the runs kept (--keep-traces)
 
 Every file is written beside its place and renamed into it (atomic.py), so a reader never sees a
-half-written one. A chunk is done when its runs part exists, is a readable Parquet file of this
-campaign's digest and holds that chunk's runs; the runs part is written last. Anything else (a
-part of another campaign, a torn copy, a missing joints part) is removed and the chunk run again,
-so in the end every run appears exactly once.
+half-written one. A chunk is done when its parts exist, are readable Parquet files stamped with
+this campaign's digest, the chunk and the dataset FORMAT, and its runs part holds that chunk's
+runs; the runs part is written last. Anything else (a part of another campaign or format, a torn
+copy, a missing joints part) is removed and the chunk run again, so in the end every run appears
+exactly once.
 """
 from __future__ import annotations
 
@@ -25,13 +26,18 @@ from ..atomic import replacing, write_text
 from ..schema import ScenarioError
 from ..textio import show
 
-FORMAT = 1
+FORMAT = 2        # of the parts' rows: a part of another format is run again (raise it when rows change)
 PARTS = ("runs", "joints", "timing")
 RESULTS = (*PARTS, "traces", "summary.json", "report.md", "figures")
 
 
 def part_name(chunk: int) -> str:
     return f"part-{chunk:06d}.parquet"
+
+
+def _stamp(digest: str, chunk: int) -> dict:
+    """What every part of a chunk carries in its Parquet metadata: the campaign, the chunk, the format."""
+    return {b"dftc.campaign": digest.encode(), b"dftc.chunk": str(chunk).encode(), b"dftc.format": str(FORMAT).encode()}
 
 
 class Store:
@@ -113,10 +119,7 @@ class Store:
                 meta = pq.read_metadata(path)
             except (OSError, pa.ArrowException):
                 return False
-            kv = meta.metadata or {}
-            if kv.get(b"dftc.campaign") != digest.encode() or kv.get(b"dftc.chunk") != str(k).encode():
-                return False
-            if p == "runs" and meta.num_rows != len(ids):
+            if {key: (meta.metadata or {}).get(key) for key in _stamp(digest, k)} != _stamp(digest, k):
                 return False
         try:
             got = pq.read_table(self.dir / "runs" / part_name(k), columns=["run_id"]).column(0).to_pylist()
@@ -127,9 +130,8 @@ class Store:
     def write_chunk(self, result: dict, digest: str) -> None:
         """The chunk's parts, each atomically; the runs part last (it marks the chunk done)."""
         k = result["chunk"]
-        meta = {b"dftc.campaign": digest.encode(), b"dftc.chunk": str(k).encode()}
         for p in ("joints", "timing", "runs"):
-            table = result[p].replace_schema_metadata({**(result[p].schema.metadata or {}), **meta})
+            table = result[p].replace_schema_metadata({**(result[p].schema.metadata or {}), **_stamp(digest, k)})
             path = self.dir / p / part_name(k)
             with replacing(path) as tmp:
                 pq.write_table(table, tmp)
