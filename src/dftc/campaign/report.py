@@ -10,6 +10,7 @@ from pathlib import Path
 
 from ..atomic import write_text
 from .heatmap import UNITS, figure_plan
+from .spec import FAULT_AXES
 from .summary import STANDARD
 
 ENVELOPE_AXES = ("base", "fault_joint", "fault_kind", "controller", "observer")
@@ -165,7 +166,7 @@ def variants_section(summary: dict) -> list[str]:
     """Per base, one row per controller x observer (x other varied axes): its faulty runs together,
     and the false alarms and recovery of its fault-free runs."""
     rows_all = summary.get("variants") or []
-    extra = [a for a in summary["axes"] if a not in STANDARD and not a.startswith("fault_")]
+    extra = [a for a in summary["axes"] if a not in STANDARD and a not in FAULT_AXES]
     cols = ["controller", "observer", *extra]
     lines = ["Every fault kind, magnitude and joint together; the last two columns are the fault-free runs "
              "(kind none) of the same variant."]

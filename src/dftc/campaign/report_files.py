@@ -12,9 +12,9 @@ from ..machine import cpu_name
 from ..outputs import json_safe
 from .spec import MAGNITUDE, SEVERITY, Campaign
 from .store import Store
+from .summary import ENVELOPE_LEVEL
 
 COMMAND = "make campaign"
-ENVELOPE_LEVEL = 0.95
 ALWAYS = ("base", "controller", "observer")
 FAULT = ("fault_kind", "fault_magnitude", "fault_joint")
 

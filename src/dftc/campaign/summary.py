@@ -32,11 +32,11 @@ from fractions import Fraction
 import numpy as np
 
 from ..robustness import poisson_interval, quantiles
+from .spec import FAULT_AXES
 
 Z95 = 1.959963984540054             # the 0.975 quantile of the standard normal
 STANDARD = ("base", "controller", "observer", "fault_kind", "fault_magnitude", "fault_joint")
-PER_KIND_DROPPED = ("fault_magnitude", "fault_joint")
-FAULT_AXES = ("fault_kind", "fault_magnitude", "fault_joint", "fault_onset")   # the report's per-kind table sums over these
+PER_KIND_DROPPED = ("fault_magnitude", "fault_joint")   # the report's per-kind table sums over these
 ENVELOPE_LEVEL = 0.95
 
 
