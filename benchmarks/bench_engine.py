@@ -420,7 +420,7 @@ def readme_block(r: dict) -> str:
         f"the simulation ({r['campaign_overhead_ms_per_run']['client_write_ms']:.2f} ms of it writing the parts); "
         f"on 2 workers the wall time grows by {r['campaign_s_per_run_marginal_2workers'] * 1e3:.0f} ms per run "
         f"(the campaign at {r['campaign_runs_double']} runs against {r['campaign_runs']}) over "
-        f"{r['campaign_s_fixed_2workers']:.1f} s fixed, and 1 worker takes {r['campaign_2workers_speedup']:.2f} × "
+        f"{r['campaign_s_fixed_2workers']:.2f} s fixed, and 1 worker takes {r['campaign_2workers_speedup']:.2f} × "
         f"as long as 2; starting the LocalCluster takes {r['campaign_cluster_start_s']:.1f} s;",
         f"- compiling: {r['compile_s_first']:.1f} s for a short run in a new process with an empty cache "
         f"(`compile_s_first`), {r['compile_s_cached']:.1f} s in the next process (`compile_s_cached`), "
