@@ -49,7 +49,7 @@ SEEDS = 8
 
 
 def _campaign(seeds: int):
-    from dftc.campaign.spec import from_dict
+    from dftc.studies.campaign.spec import from_dict
     import tomllib
     text = BENCH.replace("SEEDS", str(seeds))
     return from_dict(tomllib.loads(text)), text
@@ -57,9 +57,9 @@ def _campaign(seeds: int):
 
 def _all_scenarios(c):
     """Every scenario the campaign simulates, chunk by chunk: the calibration runs, then the runs."""
-    from dftc.campaign import expand
-    from dftc.reproduce import fault_free_runs
-    from dftc.robustness import run_key
+    from dftc.studies.campaign import expand
+    from dftc.studies.reproduce import fault_free_runs
+    from dftc.studies.robustness import run_key
     rows = expand.runs(c)
     out = []
     for chunk in expand.chunks(c, rows):
@@ -73,7 +73,7 @@ def _all_scenarios(c):
 
 
 def _timed_campaign(c, text, client) -> dict:
-    from dftc.campaign.execute import run_campaign
+    from dftc.studies.campaign.execute import run_campaign
     import pyarrow.compute as pc
     import pyarrow.parquet as pq
     out = Path(tempfile.mkdtemp(prefix="dftc-bench-campaign-"))
@@ -93,8 +93,8 @@ def _timed_campaign(c, text, client) -> dict:
 
 def _warm(client) -> None:
     """Load the engine on every worker (a short campaign chunk)."""
-    from dftc.campaign import expand
-    from dftc.campaign.work import run_chunk
+    from dftc.studies.campaign import expand
+    from dftc.studies.campaign.work import run_chunk
     c, _ = _campaign(1)
     rows = expand.runs(c)
     client.run(lambda: run_chunk(c, 0, [(0, rows[0])]) and None)
@@ -103,7 +103,7 @@ def _warm(client) -> None:
 def campaign_bench() -> dict:
     import numba
     from distributed import Client, LocalCluster
-    from dftc.batch import simulate_many
+    from dftc.engine.batch import simulate_many
     c, text = _campaign(SEEDS)
     scenarios = _all_scenarios(c)
     simulate_many(scenarios[:1], 2)

@@ -46,9 +46,10 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from dftc import scenario, sim  # noqa: E402
-from dftc.machine import cpu_name  # noqa: E402
-from dftc.trace import SIGNALS  # noqa: E402
+from dftc.io import scenario  # noqa: F401
+from dftc.engine import sim  # noqa: F401
+from dftc.io.machine import cpu_name  # noqa: F401
+from dftc.io.trace import SIGNALS  # noqa: F401
 
 SHORT = 0.05          # s of simulated time for the slow loops (500 steps)
 FAULT_AT = 0.02       # fault onset inside the short window
@@ -183,7 +184,7 @@ def _pure_compute_ceiling(repeat: int = 7) -> float:
 
 
 def batch(n_runs: int = 16, duration: float = 2.0, repeat: int = 7) -> dict:
-    from dftc.batch import simulate_many
+    from dftc.engine.batch import simulate_many
     base = scenario.shipped("paper_config_a").to_dict()
     exprs = ["8", "3*sin(20*t)", "min(20*tau, 6)", "0.5*dq", "-5", "4*cos(5*t)", "2 + sin(q)", "8*exp(-tau)"]
     scs = []
@@ -270,7 +271,7 @@ def realism(repeat: int = 9) -> dict:
     """Per plant step, each shipped chain arm ideal and with preset = "realistic" on the same
     grid (dt, control period), interleaved; then configuration B with one table realistic at a
     time (which layer costs what)."""
-    from dftc.realism import REALISTIC
+    from dftc.io.realism import REALISTIC
     pairs = []
     for arm, shipped, model in REALISM_ARMS:
         for cp in REALISM_PERIODS:
@@ -297,7 +298,7 @@ def realism(repeat: int = 9) -> dict:
 _MEMORY = """
 import json, sys
 from dftc import scenario, sim
-from dftc.metrics import run_metrics
+from dftc.analysis.metrics import run_metrics
 raw = scenario.shipped("paper_config_a").to_dict()
 raw["simulation"].pop("record_every", None)      # default recording (bounded)
 raw["simulation"]["duration"] = float(sys.argv[1])

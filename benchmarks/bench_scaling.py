@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dftc import scenario, sim
+from dftc.io import scenario
+from dftc.engine import sim
 
 AXES = ([0.0, 1.0, 0.0], [1.0, 0.0, 0.0])
 

@@ -12,17 +12,19 @@ import time
 import numpy as np
 from numba import njit
 
-from dftc import scenario, sim
-from dftc.joint import JointModule, joint_step
-from dftc.trajectory import reference
+from dftc.io import scenario
+from dftc.engine import sim
+from dftc.engine.generate import specialize
+from dftc.engine.joint import JointModule, joint_step  # noqa: F401  (what _replay calls)
+from dftc.engine.trajectory import reference
 
 
 @njit(cache=True)
-def _replay(p, x, q, dq, qd, dqd, ddqd, fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, shared, scratch, Ts, u):
+def _replay(p, x, q, dq, qd, dqd, ddqd, networks, scratch, Ts, u):
     u_then = 0.0           # the command held while each sample was measured (no sensor delay)
     for k in range(q.shape[0]):
-        u[k] = joint_step(p, x, q[k], dq[k], qd[k], dqd[k], ddqd[k], 0.0, 0.0, 0.0, u_then, np.nan,
-                          fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, shared, scratch, Ts)
+        u[k] = joint_step(p, x, q[k], dq[k], qd[k], dqd[k], ddqd[k], 0.0, 0.0, 0.0, u_then, np.nan, networks,
+                          scratch, Ts)
         u_then = u[k]
 
 
@@ -44,11 +46,12 @@ def measure(duration: float = 2.0, joint: int = 0, repeat: int = 3) -> dict:
     nets = b.networks
     arrays = nets.arrays()
     u = np.zeros_like(q)
+    replay = specialize(_replay)         # over the registered components' joint_step
     best_c = np.inf
     for _ in range(repeat + 1):          # the first call compiles or loads from the cache
         x = sim.initial_states(b)[joint].copy()
         t0 = time.perf_counter()
-        _replay(b.params[joint], x, q, dq, qd, dqd, ddqd, *arrays, np.zeros(nets.scratch_width), Ts, u)
+        replay(b.params[joint], x, q, dq, qd, dqd, ddqd, arrays, np.zeros(nets.scratch_width), Ts, u)
         best_c = min(best_c, time.perf_counter() - t0)
     diff_c = float(np.max(np.abs(u - tr.u[:, joint])))
     n_py = min(len(q), 20000)

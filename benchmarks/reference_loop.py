@@ -3,10 +3,10 @@
 This is the benchmark reference for ``make bench``: the same closed loop that dftc's compiled
 engine (``dftc.engine.loop.run_loop``) runs, written out again in straightforward Python with
 ``math`` scalars, without numba and without calling any of dftc's compiled functions. Only the
-*inputs* come from dftc (``dftc.sim.build``): the parameter rows (read through the column
-constants of ``dftc.layout``), the RBF centres and widths, the trajectory terms, the friction
+*inputs* come from dftc (``dftc.engine.sim.build``): the parameter rows (read through the column
+constants of ``dftc.engine.layout``), the RBF centres and widths, the trajectory terms, the friction
 table, the closed-form plant parameters, the initial state and the fault programs (evaluated
-with the pure-Python ``Program.evaluate`` of ``dftc.expr``).
+with the pure-Python ``Program.evaluate`` of ``dftc.components.expr``).
 
 Every equation is re-implemented here: reference trajectory (sum of sinusoids), Gaussian RBF
 networks, the observer estimate and propagation (Eqs 8-26), the dual integral sliding-mode
@@ -14,7 +14,7 @@ controller (Eqs 34-55, with the boundary-layer switching, the dead zone, the pro
 clip of g-hat and the sampled regressors that use the previous u / u_c kept in the state),
 friction (Eq 63), the closed-form 2-link dynamics, and RK4 with the torque held over the step
 (zero-order hold) and the actuator fault torque added at every RK4 stage. The floating-point
-operations follow the engine's order, so ``run_rk4`` agrees with ``dftc.sim.simulate`` to
+operations follow the engine's order, so ``run_rk4`` agrees with ``dftc.engine.sim.simulate`` to
 rounding.
 
 Three ways to integrate the same loop:
@@ -37,9 +37,9 @@ import time
 
 import numpy as np
 
-from dftc import layout as L
-from dftc import sim
-from dftc.faults import onset_step
+from dftc.engine import layout as L
+from dftc.engine import sim
+from dftc.components.faults import onset_step
 
 __all__ = ["ReferenceLoop", "sgn", "rbf", "reference", "friction", "joint_step", "accelerations",
            "rk4_step"]
@@ -337,7 +337,7 @@ def rk4_step(cf, fric, faults, t, q, dq, u, dt, k):
 # ---------------------------------------------------------------------------------------------
 
 def take_inputs(loop, scenario):
-    """Set what both references take from ``dftc.sim.build(scenario)`` on ``loop`` (scenario, timing,
+    """Set what both references take from ``dftc.engine.sim.build(scenario)`` on ``loop`` (scenario, timing,
     faults as (joint, onset, onset step, program)); returns the Built. Configuration A and
     expression faults only."""
     b = sim.build(scenario)
@@ -360,9 +360,9 @@ def take_inputs(loop, scenario):
 
 
 class ReferenceLoop:
-    """Configuration A's closed loop in plain Python; inputs from ``dftc.sim.build(scenario)``.
+    """Configuration A's closed loop in plain Python; inputs from ``dftc.engine.sim.build(scenario)``.
 
-    ``states`` (2, W) holds both joint modules' state rows (layout of ``dftc.layout``); every
+    ``states`` (2, W) holds both joint modules' state rows (layout of ``dftc.engine.layout``); every
     ``run_*`` method starts again from the initial state.
     """
 
@@ -521,7 +521,7 @@ def _timings(duration: float = 0.05, repeat: int = 3) -> dict:
     import control  # noqa: F401
     import scipy.integrate  # noqa: F401
 
-    from dftc import scenario
+    from dftc.io import scenario
 
     sc = scenario.shipped("paper_config_a").replace({"simulation.duration": duration, "faults": []})
     ref = ReferenceLoop(sc)

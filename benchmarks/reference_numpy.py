@@ -11,13 +11,13 @@ joints, and RK4 runs on the stacked state ``[q, dq]``. Its purpose is to measure
 costs next to the scalar reference and the compiled engine, so it is kept idiomatic rather than
 tuned.
 
-Only the *inputs* come from dftc (``dftc.sim.build``): the parameter rows (read through the
-column constants of ``dftc.layout``), the RBF centres and widths, the trajectory terms, the
+Only the *inputs* come from dftc (``dftc.engine.sim.build``): the parameter rows (read through the
+column constants of ``dftc.engine.layout``), the RBF centres and widths, the trajectory terms, the
 friction table, the closed-form plant parameters, the initial state and the fault programs
-(evaluated with the pure-Python ``Program.evaluate`` of ``dftc.expr``).
+(evaluated with the pure-Python ``Program.evaluate`` of ``dftc.components.expr``).
 
 Vectorized sums, BLAS dot products, numpy's exp/sin/tanh and LAPACK's LU solve round differently
-from the engine's scalar code, so ``run_rk4`` agrees with ``dftc.sim.simulate`` to rounding, not
+from the engine's scalar code, so ``run_rk4`` agrees with ``dftc.engine.sim.simulate`` to rounding, not
 bit for bit (tests/test_reference_numpy.py states the agreement measured).
 
 Run as a script for a short timing comparison with the scalar reference:
@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dftc import layout as L
+from dftc.engine import layout as L
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from reference_loop import take_inputs  # noqa: E402  (the inputs both references read the same way)
@@ -241,9 +241,9 @@ def joint_step(p: np.ndarray, x: np.ndarray, q: float, dq: float, qd: float, dqd
 # ---------------------------------------------------------------------------------------------
 
 class NumpyReferenceLoop:
-    """Configuration A's closed loop in Python + numpy; inputs from ``dftc.sim.build(scenario)``.
+    """Configuration A's closed loop in Python + numpy; inputs from ``dftc.engine.sim.build(scenario)``.
 
-    ``states`` (2, W) holds both joint modules' state rows (layout of ``dftc.layout``);
+    ``states`` (2, W) holds both joint modules' state rows (layout of ``dftc.engine.layout``);
     ``run_rk4`` starts again from the initial state.
     """
 
@@ -300,7 +300,7 @@ def _timings(duration: float = 0.05, repeat: int = 3) -> dict:
     paper_config_a, best of ``repeat``, measured in this process."""
     from pathlib import Path
 
-    from dftc import scenario
+    from dftc.io import scenario
 
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from reference_loop import ReferenceLoop

@@ -12,7 +12,7 @@ gentle regime (boundary layer 0.05, rho2 = 5, mu = 100, no eta_p) keeps the torq
 """
 import numpy as np
 
-from dftc import layout as L
+from dftc.engine import layout as L
 
 from test_joint_module import _module, single_joint
 from test_method_observer import basis, wsum

@@ -5,7 +5,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from dftc import scenario, sim
+from dftc.io import scenario
+from dftc.engine import sim
 from dftc.cli import main
 from dftc.robot.chain import to_pinocchio
 from dftc.robot.closed_form import config_a_chain

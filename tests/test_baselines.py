@@ -3,14 +3,15 @@ centralized model terms (M^-1 by columns of the plant's forward dynamics)."""
 import numpy as np
 import pytest
 
-from dftc import layout as L
+from dftc.engine import layout as L
 from dftc.engine.central import free_motion
-from dftc.joint import JointModule
-from dftc.regimes import PRACTICAL, variant
+from dftc.engine.joint import JointModule
+from dftc.studies.regimes import PRACTICAL, variant
 from dftc.robot.chain import gravity_vector, mass_matrix, workspace_size
 from dftc.robot.friction import friction_eq63
-from dftc.scenario import CONTROLLER, from_dict, shipped
-from dftc.sim import build, simulate
+from dftc.io.schema import CONTROLLER
+from dftc.io.scenario import from_dict, shipped
+from dftc.engine.sim import build, simulate
 
 
 def _short(name, controller, duration, q0_offset=None, faults=False):
@@ -132,13 +133,13 @@ def test_variants_keep_the_gains_a_practical_file_writes():
 def test_bad_controller_kind_is_a_one_line_error():
     raw = shipped("paper_config_a").to_dict()
     raw["controller"]["kind"] = "lqr"
-    from dftc.scenario import ScenarioError
+    from dftc.io.scenario import ScenarioError
     with pytest.raises(ScenarioError, match=r"controller.kind: must be one of"):
         from_dict(raw)
 
 
 def test_regime_sweep_presets_change_only_their_keys():
-    from dftc.regime_sweep import PRESETS, _scenario
+    from dftc.studies.regime_sweep import PRESETS, _scenario
     assert PRESETS[1] == ("practical (chosen)", {})
     sc = _scenario("paper_config_a", {"mu": 20.0}, "dftc_nocomp")
     assert sc.controller["mu"] == 20.0 and sc.controller["compensate"] is False
@@ -167,7 +168,7 @@ def test_pid_integral_stops_while_the_command_is_at_its_limit_and_pushes_further
 
 
 def test_paper_variant_of_a_practical_scenario_has_the_printed_gains():
-    from dftc.scenario import CONTROLLER
+    from dftc.io.schema import CONTROLLER
     raw = shipped("paper_config_a").to_dict()
     raw["controller"] = {"regime": "practical"}
     sc = from_dict(raw)

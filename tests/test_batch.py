@@ -2,8 +2,9 @@
 import numpy as np
 import pytest
 
-from dftc import scenario, sim
-from dftc.batch import BatchError, simulate_many
+from dftc.io import scenario
+from dftc.engine import sim
+from dftc.engine.batch import BatchError, simulate_many
 from dftc.cli import main
 
 from helpers import shortened, to_toml

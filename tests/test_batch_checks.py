@@ -9,8 +9,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from dftc import scenario, sim
-from dftc.batch import SHARED_SIMULATION, BatchError, simulate_many
+from dftc.io import scenario
+from dftc.engine import sim
+from dftc.engine.batch import SHARED_SIMULATION, BatchError, simulate_many
 
 
 def _short(name: str, **changes) -> scenario.Scenario:

@@ -14,9 +14,9 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from dftc.campaign import expand, spec
-from dftc.campaign.execute import run_campaign
-from dftc.campaign.store import Store, part_name
+from dftc.studies.campaign import expand, spec
+from dftc.studies.campaign.execute import run_campaign
+from dftc.studies.campaign.store import Store, part_name
 from dftc.cli import main
 
 BIN = Path(sys.executable).parent
@@ -63,7 +63,7 @@ def campaign(tmp_path_factory):
     f = d / "proc.toml"
     f.write_text(CAMPAIGN)
     c = spec.load(f)
-    from dftc.campaign.work import run_chunk          # compile (or load) the engine here, once, for the workers
+    from dftc.studies.campaign.work import run_chunk
     rows = expand.runs(c)
     run_chunk(c, 0, [(0, rows[0])])
     return f, c

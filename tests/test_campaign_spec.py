@@ -8,10 +8,10 @@ from collections import Counter
 
 import pytest
 
-from dftc.campaign import expand, spec
-from dftc.campaign.spec import MAGNITUDE
+from dftc.studies.campaign import expand, spec
+from dftc.studies.campaign.spec import MAGNITUDE
 from dftc.cli import main
-from dftc.schema import ScenarioError
+from dftc.io.schema import ScenarioError
 
 BASE = {
     "name": "t",
@@ -233,8 +233,8 @@ def test_cli_refuses_a_bad_campaign_file_with_exit_2(tmp_path, capsys):
 
 def test_recovery_is_the_largest_error_after_its_start():
     import numpy as np
-    from dftc.campaign.rows import recovery
-    from dftc.trace import Trace
+    from dftc.studies.campaign.rows import recovery
+    from dftc.io.trace import Trace
     t = np.arange(0.0, 2.0, 0.01)
     q_d = np.stack([np.sin(t), np.cos(t)], axis=1)
     e = np.stack([0.2 * np.exp(-5 * t), np.where(t > 1.7, 0.08, 0.01)], axis=1)
@@ -250,7 +250,7 @@ def test_recovery_is_the_largest_error_after_its_start():
 
 def test_progress_bar_counts_runs_and_is_quiet_off_a_terminal():
     import io
-    from dftc.campaign.progress import Progress, clock
+    from dftc.studies.campaign.progress import Progress, clock
     out = io.StringIO()
     bar = Progress(40, done=10, enabled=True, stream=out)
     bar.advance(5)
@@ -274,7 +274,7 @@ def test_the_example_campaign_files_in_docs_are_valid():
 
 
 def test_the_breakdown_pools_continuous_and_many_valued_axes():
-    from dftc.campaign.report_files import breakdown
+    from dftc.studies.campaign.report_files import breakdown
     grid = spec.from_dict(with_("axes/fault_onset", [0.8, 1.0]))
     assert breakdown(grid, expand.runs(grid)) == ["base", "controller", "observer", "regime", "fault_kind",
                                                   "fault_magnitude", "fault_joint", "fault_onset"]
@@ -288,12 +288,12 @@ def test_the_breakdown_pools_continuous_and_many_valued_axes():
 
 
 def test_a_chunk_holds_every_metric_of_its_runs():
-    """run_chunk on a worker's terms: the rows carry every per-joint metric of metrics.py, equal to
+    """run_chunk on a worker's terms: the rows carry every per-joint metric of analysis/metrics.py, equal to
     those of the kept trace, and the run's detection against its own calibration runs."""
-    from dftc import fdi
-    from dftc.campaign.columns import AXES, JOINT, RUN
-    from dftc.campaign.work import run_chunk
-    from dftc.metrics import joint_metrics
+    from dftc.analysis import fdi
+    from dftc.studies.campaign.columns import AXES, JOINT, RUN
+    from dftc.studies.campaign.work import run_chunk
+    from dftc.analysis.metrics import joint_metrics
     raw = with_("set/simulation.duration", 2.4)
     raw["axes"].update(controller=["dftc"], regime=["practical"], seed=[1], fault_kind=["bias"], fault_onset=[1.2],
                        fault_magnitude={"bias": [5.0]}, fault_joint=[2])

@@ -10,7 +10,7 @@ import pyarrow as pa
 import pytest
 from scipy.stats import binomtest, chi2
 
-from dftc.campaign import columns, heatmap, report, summary as S
+from dftc.studies.campaign import columns, heatmap, report, summary as S
 
 META = {"campaign": "synthetic", "recovery": {"time": 2.0, "tolerance": 0.05},
         "breakdown": ["base", "controller", "observer", "fault_kind", "fault_magnitude", "fault_joint"],

@@ -14,7 +14,7 @@ import pytest
 from dftc import cli
 
 from helpers import run_main, shortened, to_toml
-from dftc.scenario import load, shipped
+from dftc.io.scenario import load, shipped
 
 JOINT_KEYS = {"joint", "faulty", "fault_onset", "tracking_rmse_pre", "tracking_rmse_post",
               "tracking_max_post", "fault_estimate_rmse", "fault_estimate_nrmse",

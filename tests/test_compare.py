@@ -10,12 +10,13 @@ import math
 import numpy as np
 import pytest
 
-from dftc import cli, fdi
-from dftc.compare import (HEAD, NO_REGIME, TAIL, columns, explained_share, variant_of, variants)
-from dftc.evaluation import LIBRARY, SCENARIOS, advice, document, goals
-from dftc.metrics import SETTLE_FROM, joint_metrics
-from dftc.scenario import SHIPPED, load, shipped
-from dftc.sim import simulate
+from dftc import cli
+from dftc.analysis import fdi
+from dftc.studies.compare import HEAD, NO_REGIME, TAIL, columns, explained_share, variant_of, variants
+from dftc.studies.evaluation import LIBRARY, SCENARIOS, advice, document, goals
+from dftc.analysis.metrics import SETTLE_FROM, joint_metrics
+from dftc.io.scenario import SHIPPED, load, shipped
+from dftc.engine.sim import simulate
 
 from helpers import run_main, to_toml
 

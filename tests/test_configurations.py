@@ -1,8 +1,10 @@
 """The reconfiguration report: every shipped arm keeps the paper's parameters; the report's numbers."""
 import numpy as np
 
-from dftc import configurations, scenario, sim
-from dftc.metrics import run_metrics
+from dftc.studies import configurations
+from dftc.io import scenario
+from dftc.engine import sim
+from dftc.analysis.metrics import run_metrics
 
 from helpers import shortened
 

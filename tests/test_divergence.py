@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 from numba import njit, prange
 
-from dftc import batch, layout as L, scenario, sim
-from dftc.faults import onset_step
+from dftc.engine import batch, layout as L, sim
+from dftc.io import scenario
+from dftc.components.faults import onset_step
 from dftc.robot.chain import _cholesky_solve_inplace, forward_dynamics, forward_dynamics_crba, workspace_size
 from dftc.robot.closed_form import config_a_params, two_link_forward_dynamics
 from dftc.robot.plant import build_plant

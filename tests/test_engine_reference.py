@@ -7,11 +7,12 @@ timing (a fault acts from the first plant step at or after its onset) and record
 """
 import numpy as np
 
-from dftc import scenario, sim
-from dftc.joint import JointModule
+from dftc.io import scenario
+from dftc.engine import sim
+from dftc.engine.joint import JointModule
 from dftc.robot.closed_form import config_a_params, two_link_forward_dynamics
 from dftc.robot.friction import friction_eq63
-from dftc.trajectory import reference
+from dftc.engine.trajectory import reference
 
 
 def _python_loop(sc, n_steps):
@@ -77,7 +78,7 @@ def test_compiled_loop_matches_a_python_loop_of_joint_modules():
 
 
 def test_a_fault_acts_from_its_onset_step_and_not_before():
-    from dftc.faults import onset_step
+    from dftc.components.faults import onset_step
     assert onset_step(6.0, 1e-4) == 60000 and onset_step(0.02, 1e-4) == 200
     assert onset_step(0.00015, 1e-4) == 2 and onset_step(0.0, 1e-4) == 0
     raw = scenario.shipped("paper_config_a").to_dict()

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from numba import njit
 
-import dftc.expr as expr
-from dftc.expr import ExpressionError, Program, evaluate_program, pack, parse
+import dftc.components.expr as expr
+from dftc.components.expr import ExpressionError, Program, evaluate_program, pack, parse
 
 
 @njit(cache=True)

@@ -3,11 +3,12 @@ rule, batches keep each run's faults apart, and bad fault tables are refused nam
 import numpy as np
 import pytest
 
-from dftc import scenario, sim
-from dftc.batch import simulate_many
+from dftc.io import scenario
+from dftc.engine import sim
+from dftc.engine.batch import simulate_many
 
 from helpers import shortened
-from dftc.scenario import ScenarioError
+from dftc.io.scenario import ScenarioError
 
 ONSET = 0.1
 
@@ -114,8 +115,12 @@ def test_bad_faults_are_refused_naming_the_field(fault, needle):
 
 
 def test_the_schema_and_the_engine_know_the_same_kinds():
-    from dftc.faults import KINDS, PARAMETERS
-    from dftc.scenario import FAULT_KINDS
-    assert set(FAULT_KINDS) == set(KINDS)
+    from dftc.components import registry
+    from dftc.components.faults import parameters
+    from dftc.io.schema import FAULT_KINDS
+    assert tuple(FAULT_KINDS) == registry.names("fault") == (
+        "expression", "bias", "incipient", "intermittent", "oscillatory", "loss_of_effectiveness", "stuck",
+        "free_swinging", "saturation")
     for kind, keys in FAULT_KINDS.items():
-        assert tuple(k for k in keys if k != "expression") == PARAMETERS.get(kind, ()), kind
+        assert tuple(k for k in keys if k != "expression") == parameters(kind), kind
+    assert parameters("oscillatory") == ("amplitude", "frequency", "phase")

@@ -1,4 +1,4 @@
-"""FDI post-processing (dftc.fdi) on synthetic Traces with analytically known answers."""
+"""FDI post-processing (dftc.analysis.fdi) on synthetic Traces with analytically known answers."""
 from __future__ import annotations
 
 import math
@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from dftc import fdi
-from dftc.trace import SIGNALS, Trace
+from dftc.analysis import fdi
+from dftc.io.trace import SIGNALS, Trace
 
 RP = 1e-3  # record period of the synthetic traces [s]
 

@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import dftc
-from dftc.campaign import expand, spec
-from dftc.schema import ScenarioError
+from dftc.studies.campaign import expand, spec
+from dftc.io.schema import ScenarioError
 
 from conftest import budget
 

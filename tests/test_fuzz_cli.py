@@ -22,7 +22,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import dftc
-from dftc.scenario import SHIPPED
+from dftc.io.scenario import SHIPPED
 
 from conftest import ERROR_LINE, budget, check_outcome, check_refusal, run_cli, toml_text
 

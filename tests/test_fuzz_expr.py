@@ -1,4 +1,4 @@
-"""Property-based tests of the fault expression language (dftc.expr).
+"""Property-based tests of the fault expression language (dftc.components.expr).
 
 * Random ASTs of the allowed grammar parse exactly when they are within the documented limits
   (length, depth, stack, finite constants), and the compiled stack machine and the pure-Python
@@ -14,9 +14,9 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-import dftc.expr as expr
-from dftc.expr import ExpressionError, evaluate_program, parse
-from dftc.scenario import ScenarioError, from_dict, shipped
+import dftc.components.expr as expr
+from dftc.components.expr import ExpressionError, evaluate_program, parse
+from dftc.io.scenario import ScenarioError, from_dict, shipped
 
 from conftest import budget, expression_strategies
 

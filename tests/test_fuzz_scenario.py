@@ -20,7 +20,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import dftc
-from dftc.expr import OP_DQ, OP_Q, OP_T, OP_TAU, ExpressionError, parse
+from dftc.components.expr import OP_DQ, OP_Q, OP_T, OP_TAU, ExpressionError, parse
 
 from conftest import (FUZZ, RawToml, budget, check_outcome, expression_strategies, run_cli, toml_text)
 

@@ -14,9 +14,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dftc import __version__, atomic, compile_notice, schema, sim
+import dftc
+
+from dftc import __version__
+from dftc.io import atomic, schema
+from dftc.engine import compile_notice, sim
 from dftc._cache import engine_sources
-from dftc.scenario import ScenarioError, from_dict, shipped
+from dftc.io.scenario import ScenarioError, from_dict, shipped
 
 from helpers import run_main, setter as _set, shortened, to_toml
 
@@ -134,7 +138,7 @@ def test_record_memory_is_the_formula_and_is_checked_against_its_limit():
 
 
 def test_a_batch_checks_its_runs_record_memory_together():
-    from dftc.batch import BatchError, simulate_many
+    from dftc.engine.batch import BatchError, simulate_many
     sc = shortened(shipped("paper_config_a"), 1.0).replace("simulation.max_record_mb", 10.0)
     # 10 000 samples of 2 joints: 2.975 MiB a run, 3 runs 8.93 MiB, 4 runs 11.9 MiB
     runs = [sc.replace("name", f"r{k}") for k in range(4)]
@@ -188,8 +192,8 @@ def test_an_interrupted_write_leaves_the_previous_file_and_no_debris(tmp_path):
 
 
 def test_a_run_whose_trace_cannot_be_saved_keeps_no_torn_files(tmp_path, monkeypatch):
-    from dftc import outputs
-    from dftc.trace import Trace
+    from dftc.io import outputs
+    from dftc.io.trace import Trace
     tr = sim.simulate(shortened(shipped("paper_config_a"), 0.01))
     outputs.write_run(tr, tmp_path, figures=False)
     before = {p.name: p.read_bytes() for p in (tmp_path / tr.scenario).iterdir()}
@@ -271,18 +275,22 @@ def test_the_engine_cache_is_keyed_by_the_engine_sources_only():
     """Files that define compiled functions import only each other (constants included), so the cache
     key covers everything compiled code reads, and an edit elsewhere loads the engine from disk."""
     import ast
-    root = Path(sim.__file__).resolve().parent
+    root = Path(dftc.__file__).resolve().parent
     engine = {p.relative_to(root).as_posix() for p in engine_sources()}
-    assert {"engine/loop.py", "observer.py", "controller.py", "faults.py", "robot/chain.py", "layout.py"} <= engine
-    assert not engine & {"cli.py", "scenario.py", "schema.py", "metrics.py", "plots.py", "sim.py", "compare.py"}
-    python_only = {"robot/config_b.py"}       # builds a Chain in Python; no compiled code reads it
+    assert {"engine/loop.py", "components/dsmo.py", "components/dual_loop.py", "components/faults.py", "robot/chain.py", "engine/layout.py"} <= engine
+    assert not engine & {"cli.py", "io/scenario.py", "io/schema.py", "analysis/metrics.py", "figures/plots.py", "engine/sim.py", "studies/compare.py"}
+    python_only = {"robot/config_b.py",        # builds a Chain in Python; no compiled code reads it
+                   "components/declare.py"}    # the declarations' classes; compiled code reads their values only
     for rel in engine:
         tree = ast.parse((root / rel).read_text())
         for node in ast.walk(tree):
-            if isinstance(node, ast.ImportFrom) and node.level > 0:
+            absolute = isinstance(node, ast.ImportFrom) and node.level == 0 and (node.module or "").startswith("dftc.")
+            if isinstance(node, ast.ImportFrom) and (node.level > 0 or absolute):
                 base = (root / rel).parent
                 for _ in range(node.level - 1):
                     base = base.parent
+                if absolute:
+                    base, node.module = root, node.module[len("dftc."):]
                 target = (base / (node.module or "").replace(".", "/"))
                 for mod in ([target.with_suffix(".py")] if node.module else
                             [base / f"{a.name}.py" for a in node.names]):
@@ -309,7 +317,7 @@ def test_the_readme_states_the_limits_the_schema_checks():
     assert (f"{schema.record_bytes(2, 1)} bytes per sample for a 2-joint arm, "
             f"{mib(2, schema.SIMULATION['max_samples'][1])} at the default bound") in flat_
     assert f"(200 000 samples: {mib(2, 200_000)} for A, {mib(4, 200_000)} for the 4-joint B)" in flat_
-    from dftc import realism
+    from dftc.io import realism
     assert schema.MAX_SEED == 2 ** 63 - 1 and "`seed` in [0, 2⁶³ − 1]" in table
     assert schema.MAX_RUN == 2 ** 32 - 1 and "`run` in [0, 2³² − 1]" in table
     delay_check, _ = realism.SENSORS_JOINT["delay"]
@@ -330,7 +338,7 @@ def test_the_readme_states_the_limits_the_schema_checks():
         with pytest.raises(ScenarioError):
             spread("k", 0.95)
     assert "relative model errors in [−0.9, 10] and spreads in [0, 0.9]" in table
-    from dftc import plots
+    from dftc.figures import plots
     flat = " ".join(readme.split())
     assert (f"A figure shows at most {plots.MAX_ROWS} joints (the faulty ones first) and {plots.MAX_ONSETS} "
             f"fault onsets per plot") in flat and f"Values beyond ±{plots.DISPLAY_LIMIT:.0e}".replace("e+0", "e") in flat
@@ -339,9 +347,9 @@ def test_the_readme_states_the_limits_the_schema_checks():
 def test_a_name_without_room_for_its_derived_names_is_refused_before_any_folder(tmp_path, capsys):
     """compare's variants append up to 50 characters (README), the fault-free twin 8: a scenario
     name of MAX_NAME - 49 characters runs `dftc run` but not `dftc compare`."""
-    from dftc.compare import check
-    from dftc.compare import variants as plan
-    from dftc.regimes import variant_name
+    from dftc.studies.compare import check
+    from dftc.studies.compare import variants as plan
+    from dftc.studies.regimes import variant_name
     longest = max(len(variant_name("", *v, faults=False)) for v in plan())
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     assert longest == 50 and f"variant names add up to {longest})" in readme
@@ -360,8 +368,8 @@ def test_a_name_without_room_for_its_derived_names_is_refused_before_any_folder(
 
 
 def test_the_comparison_figure_draws_at_most_max_rows_faulty_joints(tmp_path):
-    from dftc import plots
-    from dftc.comparison_plot import plot_comparison, reduce_curve
+    from dftc.figures import plots
+    from dftc.figures.comparison_plot import plot_comparison, reduce_curve
     import matplotlib.pyplot as plt
     t = np.linspace(0.0, 3.0, 301)
     onsets = {j: 1.0 for j in range(1, 65)}
@@ -381,7 +389,7 @@ def test_the_comparison_figure_draws_at_most_max_rows_faulty_joints(tmp_path):
 
 
 def test_an_interrupted_command_exits_130_and_leaves_only_whole_files(tmp_path, capsys, monkeypatch):
-    from dftc import outputs
+    from dftc.io import outputs
     real = outputs.write_run
     calls = []
 

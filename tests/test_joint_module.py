@@ -7,10 +7,11 @@ be precise: this isolates the derivation of Eqs (8)-(26) and (34)-(55) from the 
 import numpy as np
 import pytest
 
-from dftc import layout as L
-from dftc import scenario, sim
-from dftc.joint import JointModule
-from dftc.local_model import friction, gravity
+from dftc.engine import layout as L
+from dftc.io import scenario
+from dftc.engine import sim
+from dftc.engine.joint import JointModule
+from dftc.components.local_model import friction, gravity
 
 TS = 1e-4
 
@@ -33,6 +34,7 @@ def single_joint(jm, p, t_end, fault=0.0, onset=1.0, true_mass=None, extra=None)
     and the module's final state row.
     """
     M = p[L.M_NOM] if true_mass is None else true_mass
+    m = p[L.MODEL_START:L.MODEL_END]          # the module's nominal local model
     extra = extra or (lambda q_, dq_, t_: 0.0)
     q, dq = 0.0, 1.0
     jm.reset(q, dq)
@@ -45,7 +47,7 @@ def single_joint(jm, p, t_end, fault=0.0, onset=1.0, true_mass=None, extra=None)
         fa = fault if t >= onset else 0.0
 
         def acc(q_, dq_, t_):
-            return (u + fa - gravity(p, q_) - friction(p, q_, dq_) - extra(q_, dq_, t_)) / M
+            return (u + fa - gravity(m, q_) - friction(m, q_, dq_) - extra(q_, dq_, t_)) / M
 
         k1 = (dq, acc(q, dq, t))
         k2 = (dq + 0.5 * TS * k1[1], acc(q + 0.5 * TS * k1[0], dq + 0.5 * TS * k1[1], t + 0.5 * TS))

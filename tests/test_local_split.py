@@ -21,7 +21,8 @@ def _plant(name):
     """A named model's plant, or the plant a shipped scenario builds (modules, URDF)."""
     if name in ("config_a_chain", "config_b"):
         return build_plant(name, np.zeros((4 if name == "config_b" else 2, 5)))
-    from dftc import scenario, sim
+    from dftc.io import scenario
+    from dftc.engine import sim
     return sim.build(scenario.shipped(name)).plant
 
 

@@ -13,8 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from dftc import layout as L
-from dftc.joint import JointModule
+from dftc.engine import layout as L
+from dftc.engine.joint import JointModule
 
 from test_method_observer import (SIGNALS, TS, basis, compare, g_adaptation, nominal_f, observer_by_hand,
                                   param_row, projected_g, sgn, small_networks, state_row, weight_slices, wsum)
@@ -130,7 +130,8 @@ def test_controller_g_projection(where, x_g, eta_sign, moves):
 
 def test_same_sample_at_the_paper_gains_and_period():
     """The paper's gains (hard sgn, Ts = 1e-4) on the shipped configuration A row: the hand values hold there too."""
-    from dftc import scenario, sim
+    from dftc.io import scenario
+    from dftc.engine import sim
     b = sim.build(scenario.shipped("paper_config_a"))
     nw = b.networks
     p = b.params[0]

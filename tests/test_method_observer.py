@@ -16,9 +16,9 @@ import math
 import numpy as np
 import pytest
 
-from dftc import layout as L
-from dftc.joint import JointModule, Networks
-from dftc.rbf import RBFLayout
+from dftc.engine import layout as L
+from dftc.engine.joint import JointModule, Networks
+from dftc.components.rbf import RBFLayout
 
 TS = 1e-3        # a longer period than the paper's, so that every increment is well above rounding
 

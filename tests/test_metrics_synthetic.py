@@ -1,4 +1,4 @@
-"""Every metric (dftc.metrics, and compare's per-run quantities) on hand-built Traces whose answer
+"""Every metric (dftc.analysis.metrics, and compare's per-run quantities) on hand-built Traces whose answer
 is known in closed form. The time axis is dyadic (record period 2^-7 s), so 1 s, the onsets and
 onset + 1 s are sample times exactly and every window edge is a sample."""
 from __future__ import annotations
@@ -10,8 +10,9 @@ import warnings
 import numpy as np
 import pytest
 
-from dftc import compare, metrics
-from dftc.trace import SIGNALS, Trace
+from dftc.studies import compare
+from dftc.analysis import metrics
+from dftc.io.trace import SIGNALS, Trace
 
 RP = 2.0 ** -7          # record period [s]; 128 samples per second
 PER_S = 128
@@ -337,7 +338,7 @@ def test_huge_finite_values_keep_their_size():
 
 
 def test_comparison_figure_of_a_diverged_run_draws_without_warnings(tmp_path):
-    from dftc.comparison_plot import plot_comparison
+    from dftc.figures.comparison_plot import plot_comparison
     tr = diverged_trace(1e308)
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -1,4 +1,4 @@
-"""The counter-based generator (dftc.noise): Philox4x64-10 against numpy's Philox and the
+"""The counter-based generator (dftc.engine.noise): Philox4x64-10 against numpy's Philox and the
 Random123 known answers, statistical bounds of its uniforms and normals, independence of
 streams that differ in one key field, and determinism."""
 from __future__ import annotations
@@ -10,7 +10,7 @@ import pytest
 from numba import njit
 from scipy import stats
 
-from dftc.noise import normal, normals, philox4x64, to_unit, uniform, uniforms
+from dftc.engine.noise import normal, normals, philox4x64, to_unit, uniform, uniforms
 
 MASK64 = 2**64 - 1
 N = 200_000

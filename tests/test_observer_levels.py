@@ -3,12 +3,12 @@ the module's own output torque) and oracle (centralized, full model)."""
 import numpy as np
 import pytest
 
-from dftc import layout as L
-from dftc.faults import onset_step
-from dftc.metrics import joint_metrics
-from dftc.regimes import variant
-from dftc.scenario import ScenarioError, from_dict, shipped
-from dftc.sim import build, simulate
+from dftc.engine import layout as L
+from dftc.components.faults import onset_step
+from dftc.analysis.metrics import joint_metrics
+from dftc.studies.regimes import variant
+from dftc.io.scenario import ScenarioError, from_dict, shipped
+from dftc.engine.sim import build, simulate
 
 
 def _scenario(name, level, duration=None, controller="dftc", fault=None, regime="paper", **observer):
@@ -127,9 +127,9 @@ def test_bad_observer_fields_give_one_line_errors(field, value, message):
 @pytest.mark.parametrize("name, duration", [("paper_config_a", 8.0), ("paper_config_b", 7.0)])
 def test_torque_sensor_detects_and_isolates_the_paper_faults_within_50_ms(name, duration):
     """FDI goal at torque_sensor: thresholds from the fault-free twin, detection <= 50 ms on the
-    right joint, no false alarm (fdi.py; the twin runs in the same batch)."""
-    from dftc import fdi
-    from dftc.batch import simulate_many
+    right joint, no false alarm (analysis/fdi.py; the twin runs in the same batch)."""
+    from dftc.analysis import fdi
+    from dftc.engine.batch import simulate_many
     sc = _scenario(name, "torque_sensor", duration=duration)
     raw = sc.to_dict()
     raw["faults"], raw["name"] = [], sc.name + "_fault_free"
@@ -159,8 +159,8 @@ def test_sensed_torque_is_the_link_side_inverse_dynamics():
     """tau_s against Pinocchio: RNEA of the arm without its rotors at the plant's own acceleration
     (the rotors' inertia torque J ddq stays on the motor side of the sensor), with a fault acting."""
     import pinocchio as pin
-    from dftc.engine.loop import sensed_torques
-    from dftc.faults import FaultTable
+    from dftc.engine.generate import loops
+    from dftc.components.faults import FaultTable
     from dftc.robot.chain import to_pinocchio
     sc = _scenario("modular_3dof", "torque_sensor",
                    fault={"joint": 2, "onset": 0.0, "kind": "bias", "value": 3.0})
@@ -177,7 +177,7 @@ def test_sensed_torque_is_the_link_side_inverse_dynamics():
     for _ in range(10):
         q, dq, u = rng.uniform(-1.5, 1.5, n), rng.uniform(-2, 2, n), rng.uniform(-20, 20, n)
         tau, ddq, tau_s = np.zeros(n), np.zeros(n), np.zeros(n)
-        sensed_torques(cf, chain, work, b.plant.friction, faults, 5, 0.0, q, dq, u, tau, armature, ddq, tau_s)
+        loops().sensed_torques(cf, chain, work, b.plant.friction, faults, 5, 0.0, q, dq, u, tau, armature, ddq, tau_s)
         link = pin.rnea(model, data, q, dq, ddq)
         assert np.max(np.abs(tau_s - link)) <= 1e-9 * max(1.0, np.max(np.abs(link)))
         assert abs(tau[1] - u[1] - 3.0) <= 1e-12            # the bias acts in that step

@@ -4,9 +4,11 @@ import json
 import numpy as np
 import pytest
 
-from dftc import metrics, scenario, sim
-from dftc.outputs import write_run
-from dftc.trace import Trace
+from dftc.analysis import metrics
+from dftc.io import scenario
+from dftc.engine import sim
+from dftc.io.outputs import write_run
+from dftc.io.trace import Trace
 
 
 @pytest.fixture(scope="module", params=["paper_config_a", "paper_config_b"])

@@ -12,8 +12,9 @@ import math
 import numpy as np
 import pytest
 
-from dftc import layout as L
-from dftc import scenario, sim
+from dftc.engine import layout as L
+from dftc.io import scenario
+from dftc.engine import sim
 from dftc.robot.closed_form import config_a_params, two_link_G, two_link_M
 
 OBSERVER = {"kappa1": 11.1, "kappa2": 31.2, "sigma": 0.0213, "eta_f": 0.0214, "eta_g": 0.0215, "eta_p": 0.0116,
@@ -72,7 +73,8 @@ def expected_row(i: int) -> dict:
     return {
         "KAPPA1": ob["kappa1"], "KAPPA2": ob["kappa2"], "SIGMA": ob["sigma"], "ETA_FO": ob["eta_f"],
         "ETA_GO": ob["eta_g"], "ETA_PO": ob["eta_p"], "LAMBDA": ob["lambda"], "PO_MAX": ob["theta_p_max"],
-        "OBS_LEVEL": L.OBS_TORQUE_SENSOR, "OBS_BW": ob["bandwidth"],
+        "OBS_LEVEL": L.OBS_TORQUE_SENSOR, "OBS_BW": ob["bandwidth"], "ORACLE_BW": ob["bandwidth"],
+        "NEEDS_TAU": 1.0, "GIVEN_FAULT": 0.0, "GIVEN_TORQUE": 0.0,     # the torque-sensor level reads its sensor
         "K1": ct["k1"], "K2": ct["k2"], "RHO1": ct["rho1"], "RHO2": ct["rho2"], "MU": ct["mu"],
         "ETA_F": ct["eta_f"], "ETA_G": ct["eta_g"], "ETA_P": ct["eta_p"], "PHI": ct["boundary_layer"],
         "P_DEADZONE": ct["p_deadzone"], "P_MAX": ct["theta_p_max"], "G_LO": ct["g_band"][0],
@@ -88,14 +90,20 @@ def expected_row(i: int) -> dict:
     }
 
 
+# the state columns a module records (layout.RECORDED): at the torque-sensor level the DSMO runs
+# beside the estimating observer and fills x1_hat .. e2; the smc controller records no s_p, s_v
+RECORDED = (L.X1_HAT, L.X2_HAT, L.DELTA_HAT, L.G_HAT_O, L.E2, L.ZERO, L.ZERO)
+
+
 def test_every_field_lands_in_its_column():
     rows = _rows(_scenario())
     assert rows.shape == (2, L.N_PARAMS)
     for i in range(2):
-        want = expected_row(i)
-        assert sorted(getattr(L, k) for k in want) == list(range(L.N_PARAMS)), "a column is not checked"
-        for name, v in want.items():
-            assert rows[i, getattr(L, name)] == pytest.approx(v, rel=1e-12, abs=0.0), (i, name)
+        want = {getattr(L, k): v for k, v in expected_row(i).items()}
+        want.update({L.REC + k: float(c) for k, c in enumerate(RECORDED)})
+        assert sorted(want) == list(range(L.N_PARAMS)), "a column is not checked"
+        for col, v in want.items():
+            assert rows[i, col] == pytest.approx(v, rel=1e-12, abs=0.0), (i, col)
 
 
 def test_the_values_are_distinct_so_that_a_swap_shows():
@@ -142,7 +150,7 @@ def test_controller_kind_codes(kind, code):
 def test_practical_regime_keeps_what_the_file_writes():
     """regime = practical fills only the keys the table leaves out (regimes.PRACTICAL); the written ones
     map as written."""
-    from dftc.regimes import PRACTICAL
+    from dftc.studies.regimes import PRACTICAL
     written = _rows(_scenario(controller={"regime": "practical"}))
     assert np.array_equal(written, _rows(_scenario()))
     ct = {k: v for k, v in CONTROLLER.items() if k not in PRACTICAL}

@@ -6,9 +6,9 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from dftc import plots
-from dftc.plots import envelope, plot_run
-from dftc.trace import SIGNALS, Trace
+from dftc.figures import plots
+from dftc.figures.plots import envelope, plot_run
+from dftc.io.trace import SIGNALS, Trace
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

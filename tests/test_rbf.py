@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from dftc.joint import Networks
-from dftc.rbf import RBFLayout, rbf_eval, rbf_eval_grid2
+from dftc.engine.joint import Networks
+from dftc.components.rbf import RBFLayout, rbf_eval, rbf_eval_grid2
 
 
 @pytest.mark.parametrize("shape", [(5, 5), (3, 7), (1, 4), (6, 1)])

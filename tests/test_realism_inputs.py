@@ -11,8 +11,8 @@ import re
 
 import pytest
 
-from dftc import realism
-from dftc.scenario import ScenarioError, shipped
+from dftc.io import realism
+from dftc.io.scenario import ScenarioError, shipped
 
 from helpers import run_main, shortened, to_toml
 
@@ -236,7 +236,7 @@ def test_good_values_at_the_edges_are_accepted():
 
 
 def test_the_realism_fields_survive_a_round_trip_through_a_file(tmp_path):
-    from dftc.scenario import load
+    from dftc.io.scenario import load
     sc = base().replace({"preset": "realistic", "seed": 5, "run": 3, "uncertainty.payload_com": [0.1, 0.0, 0.0],
                          "sensors.per_joint": [{"joint": 2, "delay": 3}], "actuators.resolution": 0.01})
     p = tmp_path / "again.toml"

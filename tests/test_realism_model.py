@@ -1,4 +1,4 @@
-"""The modules' nominal model is apart from the plant ([uncertainty]; arm_model.py): the module
+"""The modules' nominal model is apart from the plant ([uncertainty]; robot/arm_model.py): the module
 rows move by exactly the declared factors while the plant stays the truth, spreads are seeded
 uniform draws, the payload is the plant's alone (Pinocchio as the reference), a pick-up changes
 the plant at its time and nothing before it, and the Stribeck term is the plant's alone."""
@@ -12,12 +12,13 @@ import pinocchio as pin
 import pytest
 from scipy import stats
 
-from dftc import arm_model, batch, layout as L, sim
+from dftc.robot import arm_model
+from dftc.engine import batch, layout as L, sim
 from dftc.robot import friction as fr
 from dftc.robot.plant import local_array
 from dftc.robot.chain import forward_dynamics, gravity_vector, mass_matrix, to_pinocchio, workspace_size
-from dftc.scenario import ScenarioError, shipped
-from dftc.trace import SIGNALS
+from dftc.io.scenario import ScenarioError, shipped
+from dftc.io.trace import SIGNALS
 
 from helpers import shortened
 

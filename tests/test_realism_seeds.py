@@ -14,8 +14,9 @@ import numba
 import numpy as np
 import pytest
 
-from dftc import batch, scenario as S, sim
-from dftc.trace import SIGNALS
+from dftc.engine import batch, sim
+from dftc.io import scenario as S
+from dftc.io.trace import SIGNALS
 
 from helpers import shortened
 
@@ -183,8 +184,8 @@ def test_the_ideal_preset_is_the_same_engine_in_a_batch_and_whatever_its_seed():
 def test_the_calibration_runs_are_the_same_arm_with_noise_of_their_own():
     """fdi's thresholds come from calibration_runs fault-free runs: the seed's arm, runs after the
     run's own (never its noise), and the largest residual over all of them."""
-    from dftc import fdi
-    from dftc.reproduce import fault_free_runs
+    from dftc.analysis import fdi
+    from dftc.studies.reproduce import fault_free_runs
     sc = realistic().replace({"run": 2 ** 32 - 2, "fdi.arm_after": 0.05})
     twins = fault_free_runs(sc)
     assert sc.fdi["calibration_runs"] == 5 and [t.run for t in twins] == [2 ** 32 - 1, 0, 1, 2, 3]

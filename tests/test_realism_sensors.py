@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from dftc import layout as L, noise, sim
+from dftc.engine import layout as L, noise, sim
 from dftc.engine import hardware as H
-from dftc.scenario import shipped
-from dftc.trajectory import reference
+from dftc.io.scenario import shipped
+from dftc.engine.trajectory import reference
 
 from helpers import shortened
 

@@ -6,7 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dftc import scenario, sim
+from dftc.io import scenario
+from dftc.engine import sim
 
 _PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "reference_loop.py"
 

@@ -5,7 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
-from dftc import scenario, sim
+from dftc.io import scenario
+from dftc.engine import sim
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import reference_numpy as RN  # noqa: E402

@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import re
 
-from dftc.report import INDEPENDENCE_BAND, write_report
-from dftc.reproduce import STEP_TOLERANCE, Reproduction
-from dftc.scenario import shipped
+from dftc.studies.report import INDEPENDENCE_BAND, write_report
+from dftc.studies.reproduce import STEP_TOLERANCE, Reproduction
+from dftc.io.scenario import shipped
 
 WINDOWS = [{"joint": 1, "pre": [1.0, 6.0], "post": [7.0, None], "transient": [6.0, 7.0]},
            {"joint": 2, "pre": [1.0, 6.0], "post": [7.0, None], "transient": [6.0, 7.0]}]

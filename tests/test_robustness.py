@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from dftc import fdi
-from dftc import robustness as R
-from dftc.batch import simulate_many
+from dftc.analysis import fdi
+from dftc.studies import robustness as R
+from dftc.engine.batch import simulate_many
 
 
 def _row(rng, completed=True, calibrated=True, **more):

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from dftc.scenario import Scenario, ScenarioError, from_dict, load, shipped
+from dftc.io.scenario import Scenario, ScenarioError, from_dict, load, shipped
 
 from helpers import setter as _set
 
@@ -176,7 +176,7 @@ REJECTIONS = [
     ("q0-length-3", _set(("simulation", "q0"), [0.0, 0.0, 0.0]), ["simulation.q0", "expected 2", "got 3"]),
     ("dq0-length-1", _set(("simulation", "dq0"), [0.0]), ["simulation.dq0", "expected 2", "got 1"]),
     ("trajectory-pair-length", _set(("trajectory", 0, "cos"), [[0.5, 1.0, 2.0]]), ["trajectory[0].cos[0]"]),
-    # bad expressions: the whitelist of dftc.expr
+    # bad expressions: the whitelist of dftc.components.expr
     ("expr-unknown-name", _set(("faults", 0, "expression"), "x+1"), ["faults[0].expression", "'x'", "allowed"]),
     ("expr-import", _set(("faults", 0, "expression"), "__import__('os')"),
      ["faults[0].expression", "__import__"]),

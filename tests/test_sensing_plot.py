@@ -1,4 +1,4 @@
-"""The figure of true against sensed signals (sensing_plot.py): what it draws of ideal, realistic,
+"""The figure of true against sensed signals (figures/sensing_plot.py): what it draws of ideal, realistic,
 stopped and synthetic runs, its window and rows, and that bad values never raise."""
 from __future__ import annotations
 
@@ -9,10 +9,12 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from dftc import plots, scenario, sim
-from dftc.realism import REALISTIC
-from dftc.sensing_plot import WINDOW_S, WINDOW_START, default_window, plot_sensing
-from dftc.trace import SIGNALS, Trace
+from dftc.figures import plots
+from dftc.io import scenario
+from dftc.engine import sim
+from dftc.io.realism import REALISTIC
+from dftc.figures.sensing_plot import WINDOW_S, WINDOW_START, default_window, plot_sensing
+from dftc.io.trace import SIGNALS, Trace
 
 from helpers import shortened
 

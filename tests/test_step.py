@@ -1,6 +1,6 @@
 """Halving the plant step (controller period fixed) leaves configuration A's metrics within 5 %."""
-from dftc import scenario
-from dftc.reproduce import STEP_TOLERANCE, step_check
+from dftc.io import scenario
+from dftc.studies.reproduce import STEP_TOLERANCE, step_check
 
 # measured on 9 s of configuration A: the largest change under the halved step is 1.08 % (joint 2,
 # tracking_rmse_pre); the rerun with the initial angles moved by 1e-9 rad spreads the metrics by up to

@@ -8,8 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from dftc import scenario, sim
-from dftc.trajectory import pack, reference
+from dftc.io import scenario
+from dftc.engine import sim
+from dftc.engine.trajectory import pack, reference
 
 # Eqs (65) and (66) as printed: q_id(t)
 PRINTED = {

@@ -1,10 +1,11 @@
 """Where numba keeps the compiled engine on disk.
 
 numba checks only the timestamp of the file that defines a cached function, not
-of the functions it calls, so a change in, say, observer.py would leave a stale
+of the functions it calls, so a change in, say, components/dsmo.py would leave a stale
 compiled loop. The cache therefore lives in a folder named by a hash of the
 engine's sources: every file of the package that defines a compiled function
-(``@njit``, ``@intrinsic``, ``@overload``). Those files import only each other
+(``@njit``, ``@intrinsic``, ``@overload``) or says it is ``# read by compiled code`` (the
+records components receive, the dispatch engine/generate.py writes, the registry's order). Those files import only each other
 and hold every constant the compiled code reads, so a change in any of them
 compiles afresh, and an edit anywhere else (scenario checks, metrics, figures,
 the command line) loads the engine from disk.
@@ -17,7 +18,7 @@ import re
 import sys
 from pathlib import Path
 
-_COMPILED = re.compile(rb"^\s*@(njit|intrinsic|overload)\b", re.MULTILINE)
+_COMPILED = re.compile(rb"^\s*(@(njit|intrinsic|overload)\b|# read by compiled code)", re.MULTILINE)
 
 
 def engine_sources(root: Path | None = None) -> list[Path]:

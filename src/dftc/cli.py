@@ -13,8 +13,8 @@ import sys
 from pathlib import Path
 
 from . import __version__
-from .scenario import SHIPPED
-from .textio import one_line
+from dftc.io.scenario import SHIPPED
+from dftc.io.textio import one_line
 
 EXIT_DIVERGED = 1
 EXIT_BAD_INPUT = 2
@@ -118,7 +118,7 @@ def _replay_parser() -> argparse.ArgumentParser:
 
 
 def _shipped_campaigns() -> tuple:
-    from .campaign.spec import SHIPPED_CAMPAIGNS
+    from dftc.studies.campaign.spec import SHIPPED_CAMPAIGNS
     return SHIPPED_CAMPAIGNS
 
 
@@ -152,12 +152,12 @@ def _run_ids(text: str) -> frozenset:
 
 
 def _campaign(args) -> int:
-    from .campaign.execute import CampaignFailed, run_campaign
-    from .campaign.spec import resolve
-    from .outputs import prepare_output
-    from .schema import ScenarioError
+    from dftc.studies.campaign.execute import CampaignFailed, run_campaign
+    from dftc.studies.campaign.spec import resolve
+    from dftc.io.outputs import prepare_output
+    from dftc.io.schema import ScenarioError
     c = resolve(args.campaign)
-    from .campaign.expand import count
+    from dftc.studies.campaign.expand import count
     n = count(c)
     bad = sorted(r for r in args.keep_traces if r >= n)
     if bad:
@@ -187,7 +187,7 @@ def _campaign(args) -> int:
 
 def _replay(argv) -> int:
     args = _replay_parser().parse_args(argv)
-    from .campaign.replay import replay
+    from dftc.studies.campaign.replay import replay
     res = replay(args.dir, args.run, args.out, figures=not args.no_figures)
     name = f"run {res['run_id']} ({res['scenario']})"
     where = f" -> {res['folder']}" if res["folder"] else ": its scenario cannot be built (column error)"
@@ -203,7 +203,7 @@ def _replay(argv) -> int:
 
 def _seeds(text: str) -> int:
     import argparse
-    from .robustness import MAX_SEEDS
+    from dftc.studies.robustness import MAX_SEEDS
     try:
         value = int(text)
     except ValueError:
@@ -215,21 +215,21 @@ def _seeds(text: str) -> int:
 
 def _load(ref: str):
     """A scenario file, or a shipped scenario by name."""
-    from .scenario import resolve
+    from dftc.io.scenario import resolve
     return resolve(ref)
 
 
 def _run(args) -> int:
-    from .batch import BatchError, simulate_many
-    from .outputs import write_run
-    from .sim import simulate
+    from dftc.engine.batch import BatchError, simulate_many
+    from dftc.io.outputs import write_run
+    from dftc.engine.sim import simulate
     scenarios = [_load(ref) for ref in args.scenario]
     names = [sc.name for sc in scenarios]
     for k, name in enumerate(names):
         if name in names[:k]:
             raise BatchError(f"scenario[{k}].name: {name!r} is used twice; each run needs its own output folder")
-    from .outputs import prepare_output
-    from .reproduce import fault_free_runs
+    from dftc.io.outputs import prepare_output
+    from dftc.studies.reproduce import fault_free_runs
     calibrated = [sc for sc in scenarios if sc.faults and not args.no_detection]
     twins = [tw for sc in calibrated for tw in fault_free_runs(sc)]
     runs = scenarios + twins
@@ -260,8 +260,8 @@ def _run(args) -> int:
 
 
 def _compare(args) -> int:
-    from .compare import check, compare, diverged, summary
-    from .outputs import prepare_output
+    from dftc.studies.compare import check, compare, diverged, summary
+    from dftc.io.outputs import prepare_output
     sc = _load(args.scenario)
     check(sc, args.threads)
     prepare_output(args.out)
@@ -277,10 +277,10 @@ def _compare(args) -> int:
 
 def _outputs(args) -> None:
     """Create and check the output folders of the commands that write fixed ones, before they run."""
-    from .outputs import prepare_output
-    from .scenario import PAPER
+    from dftc.io.outputs import prepare_output
+    from dftc.io.scenario import PAPER
     if args.command in ("reproduce", "configurations", "evaluate", "robustness"):
-        from .configurations import CHAINS
+        from dftc.studies.configurations import CHAINS
         names = {"reproduce": PAPER, "configurations": CHAINS, "evaluate": (), "robustness": ()}[args.command]
         prepare_output(args.out, names)
         if args.docs is not None:
@@ -291,9 +291,9 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     replaying = argv[:2] == ["campaign", "replay"]
     args = None if replaying else _parser().parse_args(argv)
-    from .batch import BatchError, check_threads
-    from .outputs import OutputError
-    from .scenario import ScenarioError
+    from dftc.engine.batch import BatchError, check_threads
+    from dftc.io.outputs import OutputError
+    from dftc.io.scenario import ScenarioError
     try:
         if replaying:
             return _replay(argv[2:])
@@ -308,25 +308,25 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "run":
             return _run(args)
         if args.command == "configurations":
-            from .configurations import run_configurations
+            from dftc.studies.configurations import run_configurations
             rows = run_configurations(args.out, args.docs)
             print(f"report: {Path(args.out) / 'CONFIGURATIONS.md'}")
             return 0 if all(r["metrics"]["completed"] for r in rows) else EXIT_DIVERGED
         if args.command == "compare":
             return _compare(args)
         if args.command == "evaluate":
-            from .compare import diverged
-            from .evaluation import evaluate
+            from dftc.studies.compare import diverged
+            from dftc.studies.evaluation import evaluate
             results = evaluate(args.out, args.docs, args.threads)
             print(f"report: {Path(args.out) / 'EVALUATION.md'}")
             return EXIT_DIVERGED if any(diverged(rows) for rows in results.values()) else 0
         if args.command == "robustness":
-            from .robustness import robustness
+            from dftc.studies.robustness import robustness
             robustness(args.out, args.docs, args.threads, args.seeds, log=print)
             print(f"rows: {Path(args.out) / 'robustness.json'}")
             return 0
         if args.command == "reproduce":
-            from .reproduce import reproduce
+            from dftc.studies.reproduce import reproduce
             res = reproduce(args.out, check_step=not args.no_step_check, docs_dir=args.docs)
             print(f"report: {Path(args.out) / 'report.md'}")
             return 0 if all(m["completed"] for m in res.metrics.values()) else EXIT_DIVERGED

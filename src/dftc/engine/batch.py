@@ -1,56 +1,152 @@
-"""Many runs of one arm in one compiled call, in parallel over cores (numba prange).
+"""Campaigns: many scenarios of one arm in one compiled call, parallel over the cores.
 
-Every run is the same ``run_loop`` as a single simulation, on its own slices of the stacked
-inputs, so each result is bit-identical to running that scenario alone. A run that stops early
-(a divergence, a non-finite command) stops only itself: nothing in the loop raises, so no
-exception can cross the parallel loop, and the other runs complete.
+``simulate_many(scenarios)`` runs scenarios that share the robot model, the RBF layouts and
+the time grid (dt, duration, control period, recording), and may differ in everything else:
+faults, trajectories, gains, friction, initial state, divergence limit. Each returned Trace is
+bit-identical to ``sim.simulate`` of the same scenario.
 """
 from __future__ import annotations
 
-from numba import njit, prange, types
-from numba.extending import overload
+import time
 
-from .loop import run_loop
+import numba
+import numpy as np
 
+from dftc.engine.generate import loops
+from dftc.components.faults import FaultTable
+from dftc.robot.plant import local_array
+from dftc.io.scenario import Scenario
+from dftc.engine.compile_notice import compiling
+from dftc.io.schema import record_bytes, recording
+from dftc.engine.sim import build, engine_kind, initial_states, make_trace, record_buffers, record_every
+from dftc.io.trace import Trace
 
-def chain_of(kin, inert, b):
-    """Run b's chain tuple (Plant.compiled order) from the shared kinematics (R0, p0, axis, gravity)
-    and its own inertial arrays (mass, com, inertia, armature); None for the closed form."""
-    if kin is None:
-        return None
-    return (kin[0], kin[1], kin[2], inert[0][b], inert[1][b], inert[2][b], kin[3], inert[3][b])
-
-
-@overload(chain_of)
-def _chain_of(kin, inert, b):
-    # chosen when compiling, by the type of kin: the closed form's None stays None, not Optional
-    if isinstance(kin, types.NoneType):
-        return lambda kin, inert, b: None
-    return lambda kin, inert, b: (kin[0], kin[1], kin[2], inert[0][b], inert[1][b], inert[2][b], kin[3],
-                                  inert[3][b])
+SHARED_SIMULATION = ("dt", "duration", "control_period", "record_every", "max_samples", "integrator")
 
 
-@njit(cache=True, parallel=True)
-def run_batch(plant_cf, plant_kin, plant_inert, work, friction, local, faults, fault_start, terms, counts, offsets,
-              jp, js, networks, q0, dq0, dt, n_steps, ctrl_every, rec_every, div_limit, rec_t, rec,
-              model_cf, model_kin, model_inert, model_friction, hw, key, pickup, out):
-    """Run B scenarios; run b reads row b of every stacked array and the faults
-    ``fault_start[b]:fault_start[b+1]`` of the combined fault table. The plant and the modules'
-    model share their kinematics over the batch; their inertial arrays are stacked per run
-    (payloads and model errors differ by run). ``out[b]`` receives
-    (n_recorded, steps_done, status, bad_joint)."""
-    joint, onset, onset_k, kind, params, stuck, is_const, value, code, consts, co, ko = faults
-    for b in prange(jp.shape[0]):
-        s = fault_start[b]
-        e = fault_start[b + 1]
-        fb = (joint[s:e], onset[s:e], onset_k[s:e], kind[s:e], params[s:e], stuck[s:e], is_const[s:e], value[s:e],
-              code, consts, co[s:e + 1], ko[s:e + 1])
-        got, steps, status, bad = run_loop(plant_cf, chain_of(plant_kin, plant_inert, b), work[b], friction[b],
-                                           local[b], fb, (terms[b], counts[b], offsets[b]), jp[b], js[b], networks,
-                                           q0[b], dq0[b], dt, n_steps, ctrl_every, rec_every, div_limit[b],
-                                           rec_t[b], rec[b], model_cf, chain_of(model_kin, model_inert, b),
-                                           model_friction[b], hw[b], key[b], pickup[b])
-        out[b, 0] = got
-        out[b, 1] = steps
-        out[b, 2] = status
-        out[b, 3] = bad
+class BatchError(ValueError):
+    """Scenarios that cannot share one batch; the message names the field."""
+
+
+def check_threads(threads: int | None) -> None:
+    """A thread count is None (all numba may use) or a whole number in [1, that]."""
+    limit = numba.config.NUMBA_NUM_THREADS
+    if threads is not None and not 1 <= threads <= limit:
+        raise BatchError(f"threads: must be a whole number in [1, {limit}] (the cores numba may use), got {threads}")
+
+
+def _check_compatible(scenarios: list[Scenario]) -> None:
+    if not scenarios:
+        raise BatchError("scenarios: expected at least one scenario")
+    first = scenarios[0]
+    for k, sc in enumerate(scenarios[1:], start=1):
+        if sc.robot != first.robot:
+            raise BatchError(f"scenarios[{k}].robot: one batch runs one arm, the first scenario's "
+                             f"{first.robot!r}; got {sc.robot!r}")
+        if sc.n_joints != first.n_joints:
+            raise BatchError(f"scenarios[{k}].robot: {sc.n_joints} joints, the first scenario has {first.n_joints}")
+        if sc.networks != first.networks:
+            raise BatchError(f"scenarios[{k}].networks: must equal the first scenario's in one batch")
+        for key in SHARED_SIMULATION:
+            if sc.simulation[key] != first.simulation[key]:
+                raise BatchError(f"scenarios[{k}].simulation.{key}: must equal the first scenario's "
+                                 f"{first.simulation[key]!r} in one batch, got {sc.simulation[key]!r}")
+
+
+def _check_memory(scenarios: list[Scenario]) -> None:
+    """The batch's record buffers together stay within the smallest ``simulation.max_record_mb`` of its runs."""
+    first = scenarios[0]
+    need = len(scenarios) * record_bytes(first.n_joints, recording(first.simulation)[3]) / 2 ** 20
+    k, sc = min(enumerate(scenarios), key=lambda r: r[1].simulation["max_record_mb"])
+    if need > sc.simulation["max_record_mb"]:
+        raise BatchError(f"scenarios[{k}].simulation.max_record_mb: a batch of {len(scenarios)} runs records "
+                         f"{need:.4g} MiB, more than its limit {sc.simulation['max_record_mb']:g}; "
+                         "run fewer at a time or record less")
+
+
+def _kinematics(p) -> tuple | None:
+    """(R0, p0, axis, gravity) of a Plant.compiled() chain, None for the closed form."""
+    return None if p[1] is None else (p[1][0], p[1][1], p[1][2], p[1][6])
+
+
+def _same_arm(a: tuple, b: tuple) -> bool:
+    """Two Plant.compiled() tuples describe the same kinematic arm (one kind, one closed form,
+    one set of joint placements, axes and gravity); masses and inertias may differ."""
+    if not np.array_equal(a[0], b[0]) or (a[1] is None) != (b[1] is None):
+        return False
+    return a[1] is None or all(np.array_equal(x, y) for x, y in zip(_kinematics(a), _kinematics(b)))
+
+
+def _inertial(compiled: list[tuple]) -> tuple:
+    """Each run's (mass, com, inertia, armature), stacked; unused (empty) for the closed form."""
+    if compiled[0][1] is None:
+        return tuple(np.zeros((len(compiled), 0)) for _ in range(4))
+    return tuple(np.stack([c[1][k] for c in compiled]) for k in (3, 4, 5, 7))
+
+
+def _stack_trajectories(built) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    K = max(b.trajectory[0].shape[1] for b in built)
+    n = built[0].plant.n
+    terms = np.zeros((len(built), n, K, 3))
+    for r, b in enumerate(built):
+        terms[r, :, :b.trajectory[0].shape[1]] = b.trajectory[0]
+    counts = np.stack([b.trajectory[1] for b in built])
+    offsets = np.stack([b.trajectory[2] for b in built])
+    return terms, counts, offsets
+
+
+def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list[Trace]:
+    """Run every scenario in one compiled call on ``threads`` cores (default: all numba may use).
+
+    Each Trace's ``wall_time_s`` is its share of the call's wall time (wall time / B).
+    """
+    _check_compatible(scenarios)
+    check_threads(threads)
+    _check_memory(scenarios)
+    built = [build(sc) for sc in scenarios]
+    b0 = built[0]
+    plants = [b.plant.compiled() for b in built]
+    models = [b.model.compiled() for b in built]
+    for k in range(1, len(built)):
+        if not (_same_arm(plants[k], plants[0]) and _same_arm(models[k], models[0])):
+            raise BatchError(f"scenarios[{k}].robot: one batch runs one arm; its joints or its kind of model "
+                             "(closed form or chain, which [uncertainty] decides) differ from the first scenario's")
+    B = len(built)
+    every = record_every(b0.scenario)
+    rec_t, rec = record_buffers(b0, runs=(B,))
+    faults = FaultTable.from_scenario([f for b in built for f in b.scenario.faults],
+                                      [p for b in built for p in b.scenario.programs])
+    fault_start = np.zeros(B + 1, dtype=np.int64)
+    np.cumsum([len(b.scenario.faults) for b in built], out=fault_start[1:])
+    terms, counts, offsets = _stack_trajectories(built)
+    cf = plants[0][0]
+    work = np.stack([b.plant.workspace() for b in built])
+    friction = np.stack([b.plant.friction for b in built])
+    jp = np.stack([b.params for b in built])
+    q0 = np.stack([b.q0 for b in built])
+    dq0 = np.stack([b.dq0 for b in built])
+    div = np.array([b.scenario.simulation["divergence_limit"] for b in built], dtype=np.float64)
+    networks = b0.networks.arrays()
+    out = np.zeros((B, 4), dtype=np.int64)
+    dt = b0.scenario.simulation["dt"]
+    local = np.stack([local_array(b.local) for b in built])
+    head = (cf, _kinematics(plants[0]), _inertial(plants), work, friction, local, faults.compiled(dt), fault_start,
+            terms, counts, offsets, jp)
+    tail = (models[0][0], _kinematics(models[0]), _inertial(models), np.stack([b.model.friction for b in built]),
+            np.stack([b.hw for b in built]), np.stack([b.key for b in built]),
+            np.stack([b.pickup for b in built]), out)
+    run_batch = loops().run_batch
+    previous = numba.get_num_threads()
+    numba.set_num_threads(threads or previous)
+    try:
+        # a zero-step call compiles (or loads from the disk cache) outside the timing
+        with compiling(f"batches of {engine_kind(b0)}"):
+            run_batch(*head, np.stack([initial_states(b) for b in built]), networks, q0, dq0, dt, 0, b0.ctrl_every,
+                      1, div, rec_t[:, :0], rec[:, :, :0], *tail)
+        js = np.stack([initial_states(b) for b in built])
+        t0 = time.perf_counter()
+        run_batch(*head, js, networks, q0, dq0, dt, b0.n_steps, b0.ctrl_every, every, div, rec_t, rec, *tail)
+        wall = time.perf_counter() - t0
+    finally:
+        numba.set_num_threads(previous)
+    return [make_trace(b, every, rec_t[r], rec[r], *(int(v) for v in out[r]), wall / B) for r, b in enumerate(built)]

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .. import layout as L
+from dftc.engine import layout as L
 from ..robot.chain import _cholesky_solve_inplace
 from ..robot.plant import accelerations
 
@@ -84,7 +84,7 @@ def before_modules(plant_cf, plant_chain, work, friction, jp, q, dq, u, qd, dqd,
             raw = 0.0
             for j in range(n):
                 raw += M[i, j] * res[j]
-            f_hat[i] += jp[i, L.OBS_BW] * Ts * (raw - f_hat[i])
+            f_hat[i] += jp[i, L.ORACLE_BW] * Ts * (raw - f_hat[i])
     if central_ctrl:    # u = M(q) (v - a0), v_i = ddq_id + KD_i de_i + KP_i e_i: cancels C dq + G + F
         for i in range(n):
             acc = 0.0

@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .. import noise
+from dftc.engine import noise
 
 H_Q_RES = 0         # encoder resolution [rad]; 0: exact
 H_VEL_DIFF = 1      # 1: velocity from the filtered difference; 0: measured
@@ -44,7 +44,7 @@ H_ACT_MEAN = 11     # (1 - e^(-w dt)) / (w dt): the step's mean of the loop's re
 H_U_RES = 12        # command resolution [N m]; 0: exact
 N_HW = 13
 
-S_VELOCITY = 101    # noise streams (the arm's draws use signals below 100, arm_model.py)
+S_VELOCITY = 101    # noise streams (the arm's draws use signals below 100, robot/arm_model.py)
 S_TORQUE = 102
 
 

@@ -12,7 +12,7 @@ tau_s = u + f_a - F - J ddq at the end of the last step), and the centralized or
 computed torque (engine/central.py), which need the whole arm's state and model.
 
 The plant is the truth; the modules' parameter rows and the centralized unit use the nominal
-model (arm_model.py). Each module reads its joint through its sensors and acts through its
+model (robot/arm_model.py). Each module reads its joint through its sensors and acts through its
 actuator (engine/hardware.py). A fault acts on what the actuator delivers; the recorded f_a is
 the fault's torque alone, the delivered torque minus what the healthy actuator would deliver
 (u_actuator, recorded too); delivered minus commanded is f_a + u_actuator - u.
@@ -22,11 +22,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .. import layout as L
-from ..faults import add_fault_torques
-from ..joint import joint_step
+from dftc.engine import layout as L
+from dftc.components.faults import add_fault_torques
+from dftc.engine.joint import joint_step
 from ..robot.plant import accelerations
-from ..trajectory import reference
+from dftc.engine.trajectory import reference
 from . import central
 from . import hardware as H
 
@@ -107,9 +107,9 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
     oracle = False     # the centralized observer runs
     central_ctrl = False  # centralized computed torque
     for i in range(n):
-        sense = sense or jp[i, L.OBS_LEVEL] == L.OBS_TORQUE_SENSOR
-        oracle = oracle or jp[i, L.OBS_LEVEL] == L.OBS_ORACLE
-        central_ctrl = central_ctrl or jp[i, L.CTRL_KIND] == L.CTRL_COMPUTED_TORQUE
+        sense = sense or jp[i, L.NEEDS_TAU] != 0.0
+        oracle = oracle or jp[i, L.GIVEN_FAULT] != 0.0
+        central_ctrl = central_ctrl or jp[i, L.GIVEN_TORQUE] != 0.0
     armature = np.zeros(n)   # the plant's rotor inertias, on the motor side of each sensor
     if plant_chain is not None:
         for i in range(n):
@@ -174,8 +174,7 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
                                        f_oracle, u_ct)
             for i in range(n):                     # each joint module, on its own signals
                 u[i] = joint_step(jp[i], js[i], qm[i], dqm[i], qd_now[i], dqd_now[i], ddqd_now[i],
-                                  taum[i], f_oracle[i], u_ct[i], u_then[i], u_next[i],
-                                  fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis, scratch, Ts)
+                                  taum[i], f_oracle[i], u_ct[i], u_then[i], u_next[i], networks, scratch, Ts)
             for i in range(n):                     # what the modules issued must be numbers
                 if not abs(u[i]) <= _FINITE_MAX:
                     _stopped(js, q, dq, qd_now, u, held, tau, False, t, rec_t, rec, n_rec)
@@ -201,7 +200,7 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
         # RK4 with the torque held over the step; stage 1 is also what a recorded sample needs
         _derivative(plant_cf, plant_chain, work, friction, faults, k, t, q, dq, held, tau, k1v)
         if record:
-            _record(local, js, q, dq, qd_now, u, held, tau, work[work.shape[0] - n:], k1v, rec, n_rec)
+            _record(local, jp, js, q, dq, qd_now, u, held, tau, work[work.shape[0] - n:], k1v, rec, n_rec)
             _record_sensed(qm, dqm, tau_s, taum, held, rec, n_rec)
             rec_t[n_rec] = t
             n_rec += 1
@@ -294,10 +293,11 @@ def _stopped(js, q, dq, qd, u, held, tau, after_step, t, rec_t, rec, r):
 
 
 @njit(cache=True)
-def _record(local, js, q, dq, qd, u, held, tau, net, ddq, rec, r):
+def _record(local, jp, js, q, dq, qd, u, held, tau, net, ddq, rec, r):
     """Store one sample; ``held`` is what the healthy actuator delivers for the command u,
     ``tau`` = held + f_a, ``net`` = tau - F(q, dq) as ``accelerations`` left it for this state,
-    and ``ddq`` the actual acceleration at this sample.
+    and ``ddq`` the actual acceleration at this sample; each module's recorded states are the
+    columns its parameter row names (layout.REC).
 
     The coupling Z_i of Eq (2) follows from the actual acceleration and the plant's own local
     split: M_i ddq_i + G_i(q_i) + F_i + Z_i = u_i + f_ia (C_i = 0).
@@ -313,10 +313,5 @@ def _record(local, js, q, dq, qd, u, held, tau, net, ddq, rec, r):
         rec[R_FA, r, i] = tau[i] - held[i]
         rec[R_FAHAT, r, i] = x[L.FA_HAT]
         rec[R_Z, r, i] = net[i] - local[i, 0] * ddq[i] - g_i
-        rec[R_X1, r, i] = x[L.X1_HAT]
-        rec[R_X2, r, i] = x[L.X2_HAT]
-        rec[R_DELTA, r, i] = x[L.DELTA_HAT]
-        rec[R_GHAT, r, i] = x[L.G_HAT_O]
-        rec[R_E2, r, i] = x[L.E2]
-        rec[R_SP, r, i] = x[L.S_P]
-        rec[R_SV, r, i] = x[L.S_V]
+        for k in range(7):
+            rec[R_X1 + k, r, i] = x[int(jp[i, L.REC + k])]

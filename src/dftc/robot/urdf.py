@@ -49,8 +49,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..schema import ANGLE, INERTIA, LENGTH, MASS, MAX_MAGNITUDE
-from ..textio import one_line, read_text, show
+from dftc.io.schema import ANGLE, INERTIA, LENGTH, MASS, MAX_MAGNITUDE
+from dftc.io.textio import one_line, read_text, show
 from .chain import Chain, Link
 from .rigid import CompositeBody as _Body
 from .rigid import Frame as _Frame
@@ -69,7 +69,7 @@ __all__ = [
 #: the shipped arms are 10-15 kB.
 MAX_BYTES = 1 << 20
 
-# Bounds on the numbers of a URDF, those of a scenario (schema.py), so that no product of them
+# Bounds on the numbers of a URDF, those of a scenario (io/schema.py), so that no product of them
 # overflows while the links are combined: lengths [m], masses [kg], inertias [kg m^2], angles
 # [rad], and every other number (axis components, limits).
 MAX_LENGTH, MAX_MASS, MAX_INERTIA, MAX_ANGLE, MAX_NUMBER = LENGTH, MASS, INERTIA, ANGLE, MAX_MAGNITUDE

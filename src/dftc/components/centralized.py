@@ -1,0 +1,35 @@
+"""The two components that are not decentralized: the centralized unit (engine/central.py), which
+sees every joint and knows the whole model, hands each module a value in ``s.given``.
+
+* observer ``oracle``: the model-based fault estimate of the centralized unit (D17), low-passed with
+  the bandwidth K of the torque-sensor level;
+* controller ``computed_torque``: u = M(q) (ddq_d + KD de + KP e) + C dq + G + F, nominal model.
+"""
+from __future__ import annotations
+
+from numba import njit
+
+from dftc.components.declare import Component, Param
+from dftc.components.torque_sensor import BANDWIDTH
+
+
+@njit(cache=True, inline="always")
+def given(p, x, w, s, m, b, Ts):
+    """What the centralized unit computed for this module."""
+    return s.given
+
+
+def ct_gains(values: dict, model: dict) -> tuple[float, float]:
+    """(KP, KD) = (w^2, 2 w): a critically damped error at bandwidth w."""
+    w = values["bandwidth"]
+    return w * w, 2.0 * w
+
+
+ORACLE = Component(
+    name="oracle", kind="observer", step=given, params=(BANDWIDTH,), beside=("local",), centre="fault",
+    table="observer", builtin=True, doc="CENTRALIZED: the fault estimate of a unit that knows the whole arm (D17)")
+COMPUTED_TORQUE = Component(
+    name="computed_torque", kind="controller", step=given, columns=("kp", "kd"), row=ct_gains, centre="torque",
+    params=(Param("bandwidth", 30.0, "w [rad/s] of the critically damped error", lo=0.0, hi=1e6, lo_open=True),),
+    table="baselines.computed_torque", builtin=True,
+    doc="CENTRALIZED: computed torque on the nominal model of the whole arm")

@@ -1,0 +1,192 @@
+"""What a joint-module component declares: its name and kind, its parameters, its state, its step.
+
+One declaration serves everything: the scenario check of its parameters (io/schema.py), the JSON
+Schema (``dftc schema``), the module's parameter and state rows (engine/layout.py) and the compiled
+loop, which calls its step through one fixed signature per kind (engine/generate.py):
+
+* ``controller``: ``u = step(p, x, w, s, m, b, Ts)``;
+* ``observer``: ``f_hat = step(p, x, w, s, m, b, Ts)`` before the controller, then
+  ``update(p, x, w, s, m, b, u, Ts)`` with the torque the module issued (``update`` may be None);
+* ``fault``: ``tau = step(p, x, k, prog, t, s, q, dq, tau)`` on the torque of its joint.
+
+``p`` is the component's own parameter row (its ``columns``), ``x`` its own state (its ``states``),
+``w`` its own RBF weights (its ``weights``, in order), ``s`` the module's signals (JointSignals),
+``m`` the module's nominal local model (engine/layout.py MODEL columns), ``b`` the module's RBF
+bases of this sample (Bases) and ``Ts`` the sample period. Nothing of another joint enters, except
+for the two components labelled ``centre``: they read the value the centralized unit hands the
+module in ``s.given``.
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+KINDS = ("observer", "controller", "fault")
+NETWORKS = ("f", "g", "p_observer", "p_controller")   # the module's RBF networks (scenario [networks])
+CENTRE = (None, "fault", "torque")                    # what the centralized unit hands a module
+ACTS_ON = ("command", "added")                        # a fault replaces the command's torque, or adds to it
+_NAME = re.compile(r"[a-z][a-z0-9_]{0,39}")
+
+
+class DeclarationError(ValueError):
+    """A component declaration is inconsistent (raised when it is registered)."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """One scenario parameter: a number in [lo, hi] (open ends where said), a boolean, or a list
+    of ``length`` numbers; ``doc`` is its one-line description (units first)."""
+
+    name: str
+    default: Any
+    doc: str
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    type: str = "number"          # "number", "boolean", "vector", or (a fault's) "expression"
+    length: int | None = None     # of a vector
+    required: bool = False        # no default: a scenario must give it
+
+    def check(self) -> None:
+        if not _NAME.fullmatch(self.name):
+            raise DeclarationError(f"parameter {self.name!r}: lower-case letters, digits and '_', at most 40")
+        if self.type not in ("number", "boolean", "vector", "expression"):
+            raise DeclarationError(f"parameter {self.name}: type is number, boolean, vector or expression")
+        if not self.doc:
+            raise DeclarationError(f"parameter {self.name}: give it a one-line doc")
+        if self.required:
+            return
+        values = self.default if self.type == "vector" else [self.default]
+        if self.type == "boolean":
+            if not isinstance(self.default, bool):
+                raise DeclarationError(f"parameter {self.name}: the default of a boolean is True or False")
+            return
+        if self.type == "vector" and (not isinstance(self.default, (list, tuple)) or len(self.default) != self.length):
+            raise DeclarationError(f"parameter {self.name}: the default is a list of {self.length} numbers")
+        for v in values:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not self.admits(v):
+                raise DeclarationError(f"parameter {self.name}: the default {v!r} is outside its own range")
+
+    @property
+    def width(self) -> int:
+        """Its columns in a parameter row (an expression is compiled to a program instead)."""
+        return {"vector": self.length or 0, "expression": 0}.get(self.type, 1)
+
+    def admits(self, v: float) -> bool:
+        lo_ok = self.lo is None or (v > self.lo if self.lo_open else v >= self.lo)
+        hi_ok = self.hi is None or (v < self.hi if self.hi_open else v <= self.hi)
+        return lo_ok and hi_ok
+
+
+@dataclass(frozen=True, eq=False)
+class Component:
+    """A joint-module component: see the module docstring for the signature of each kind.
+
+    ``columns`` names the entries of its parameter row; by default they are its parameters (a
+    boolean as 1/0, a vector entry by entry), else ``row(values, model)`` computes them from its
+    validated parameter values and the module's nominal local model (a dict of engine/layout.py
+    MODEL names). ``initial`` sets states at the start of a run: a number, or "q" / "dq" for the
+    joint's measured initial position / velocity. ``records`` names, for some recorded signals of a
+    run (x1_hat, x2_hat, delta_hat, g_hat, e2, s_p, s_v), the state that fills it. An observer
+    runs the observers named in ``beside`` next to it (their estimates are not used: the DSMO's
+    states stay comparable). ``table`` is where a scenario keeps its parameters (default
+    ``components.<name>``).
+    """
+
+    name: str
+    kind: str
+    step: Any
+    params: tuple[Param, ...] = ()
+    states: tuple[str, ...] = ()
+    weights: tuple[str, ...] = ()
+    update: Any = None
+    doc: str = ""
+    columns: tuple[str, ...] | None = None
+    row: Callable | None = None
+    initial: dict = field(default_factory=dict)
+    records: dict = field(default_factory=dict)
+    beside: tuple[str, ...] = ()
+    centre: str | None = None
+    needs_torque_sensor: bool = False
+    acts_on: str = "added"
+    table: str | None = None
+    builtin: bool = False
+
+    def __post_init__(self):
+        object.__setattr__(self, "params", tuple(self.params))
+        object.__setattr__(self, "states", tuple(self.states))
+        object.__setattr__(self, "weights", tuple(self.weights))
+        object.__setattr__(self, "beside", tuple(self.beside))
+        if self.columns is None:
+            cols = []
+            for p in self.params:
+                cols += [f"{p.name}[{i}]" for i in range(p.length)] if p.type == "vector" else [p.name] * p.width
+            object.__setattr__(self, "columns", tuple(cols))
+        else:
+            object.__setattr__(self, "columns", tuple(self.columns))
+        if self.table is None:
+            object.__setattr__(self, "table", f"faults.{self.name}" if self.kind == "fault" else
+                               f"components.{self.name}")
+
+    def check(self) -> None:
+        """Refuse an inconsistent declaration, naming what is wrong."""
+        what = f"{self.kind} {self.name!r}"
+        if not _NAME.fullmatch(self.name or ""):
+            raise DeclarationError(f"{what}: a name is lower-case letters, digits and '_', at most 40")
+        if self.kind not in KINDS:
+            raise DeclarationError(f"{what}: kind is one of {', '.join(KINDS)}")
+        if not hasattr(self.step, "py_func"):
+            raise DeclarationError(f"{what}: step must be a numba @njit function (it runs inside the compiled loop)")
+        if self.update is not None and (self.kind != "observer" or not hasattr(self.update, "py_func")):
+            raise DeclarationError(f"{what}: only an observer has an update, a numba @njit function")
+        names = [p.name for p in self.params]
+        if len(set(names)) != len(names):
+            raise DeclarationError(f"{what}: a parameter is declared twice")
+        for p in self.params:
+            p.check()
+        if len(set(self.states)) != len(self.states) or not all(_NAME.fullmatch(s) for s in self.states):
+            raise DeclarationError(f"{what}: states are distinct names of lower-case letters, digits and '_'")
+        if any(w not in NETWORKS for w in self.weights) or len(set(self.weights)) != len(self.weights):
+            raise DeclarationError(f"{what}: weights are distinct networks of {', '.join(NETWORKS)}")
+        if self.kind == "fault" and self.weights:
+            raise DeclarationError(f"{what}: a fault has no RBF weights")
+        if any(p.type == "expression" for p in self.params) and self.kind != "fault":
+            raise DeclarationError(f"{what}: only a fault takes an expression")
+        if self.row is None and len(self.columns) != sum(p.width for p in self.params):
+            raise DeclarationError(f"{what}: without a row function, columns are its parameters")
+        for k, v in self.initial.items():
+            if k not in self.states or not (v in ("q", "dq") or isinstance(v, float)):
+                raise DeclarationError(f"{what}: initial maps its states to a float, 'q' or 'dq'")
+        if any(s not in self.states for s in self.records.values()):
+            raise DeclarationError(f"{what}: records maps recorded signals to its own states")
+        if self.centre not in CENTRE or (self.centre and not self.builtin):
+            raise DeclarationError(f"{what}: only the built-in oracle and computed torque use the centralized unit")
+        if self.acts_on not in ACTS_ON:
+            raise DeclarationError(f"{what}: acts_on is 'command' or 'added'")
+        if self.beside and self.kind != "observer":
+            raise DeclarationError(f"{what}: only an observer runs others beside it")
+        if not self.builtin and self.table != (f"faults.{self.name}" if self.kind == "fault" else
+                                               f"components.{self.name}"):
+            raise DeclarationError(f"{what}: a user component's parameters live in its own table components.<name> "
+                                   "(a fault's in its [[faults]] entry)")
+
+    def defaults(self) -> dict:
+        return {p.name: (list(p.default) if p.type == "vector" else p.default) for p in self.params if not p.required}
+
+    def row_values(self, values: dict, model: dict) -> list[float]:
+        """Its parameter row from validated values and the module's nominal model (floats)."""
+        if self.row is not None:
+            out = [float(v) for v in self.row(values, model)]
+        else:
+            out = []
+            for p in self.params:
+                if p.width:
+                    v = values[p.name]
+                    out += [float(x) for x in v] if p.type == "vector" else [float(v)]
+        if len(out) != len(self.columns):
+            raise DeclarationError(f"{self.kind} {self.name!r}: its row has {len(out)} values for "
+                                   f"{len(self.columns)} columns")
+        return out

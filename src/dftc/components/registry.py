@@ -1,0 +1,184 @@
+"""Which components a scenario may name: the built-ins, then what is registered.
+
+A component is registered from Python (``dftc.register(component)``), from a plugin module that
+does so when imported (``dftc --plugin my_module ...``, the ``DFTC_PLUGINS`` variable, or
+``load_plugin``), or by an installed package through the entry-point group ``dftc.components``
+(each entry point names a Component, a list of them, or a module that registers its own). A
+scenario only chooses among registered names: nothing in a scenario file makes dftc import or run
+code. The compiled loop serves exactly the registered set; registering more compiles it again
+(engine/generate.py), with its own disk cache.
+"""
+from __future__ import annotations
+
+# read by compiled code: the order of registration is the components' codes
+
+import hashlib
+import importlib
+import importlib.util
+import inspect
+import os
+import sys
+from importlib.metadata import entry_points
+from pathlib import Path
+
+from dftc.components import centralized, dsmo, dual_loop, fault_library, pid, smc, torque_sensor
+from dftc.components.declare import KINDS, Component, DeclarationError
+
+ENTRY_POINTS = "dftc.components"
+BUILTIN = (dsmo.COMPONENT, torque_sensor.COMPONENT, centralized.ORACLE,
+           dual_loop.COMPONENT, pid.COMPONENT, centralized.COMPUTED_TORQUE, smc.COMPONENT,
+           *fault_library.COMPONENTS)
+
+_registry: dict[str, dict[str, Component]] = {k: {} for k in KINDS}
+_plugins: list[str] = []            # plugin modules loaded in this process, in order (campaign workers replay them)
+_loose: dict = {}                   # components registered from Python, not by a plugin
+_entry_points_loaded = False
+
+
+def _add(c: Component, replace: bool = False) -> Component:
+    if not isinstance(c, Component):
+        raise DeclarationError(f"register: expected a dftc Component, got {type(c).__name__}")
+    c.check()
+    have = _registry[c.kind].get(c.name)
+    if have is not None and have is not c:
+        if have.builtin or not replace:
+            raise DeclarationError(f"{c.kind} {c.name!r} is registered already"
+                                   + ("" if have.builtin else " (register(..., replace=True) replaces it)"))
+    for b in c.beside:
+        if b not in _registry["observer"]:
+            raise DeclarationError(f"observer {c.name!r}: runs beside {b!r}, which is not a registered observer")
+    _registry[c.kind][c.name] = c
+    return c
+
+
+for _c in BUILTIN:
+    _add(_c)
+
+
+def register(*components: Component, replace: bool = False) -> None:
+    """Make components selectable by name in scenarios; ``replace`` swaps a registered user one."""
+    for c in components:
+        _add(c, replace)
+        _loose[c.kind, c.name] = c
+
+
+def unregister(kind: str, name: str) -> None:
+    """Remove a user component (a built-in stays)."""
+    c = _registry[kind].get(name)
+    if c is None or c.builtin:
+        raise DeclarationError(f"{kind} {name!r}: not a registered user component")
+    if any(name in o.beside for o in _registry["observer"].values()) and kind == "observer":
+        raise DeclarationError(f"observer {name!r}: another observer runs beside it")
+    del _registry[kind][name]
+    _loose.pop((kind, name), None)
+
+
+def portable() -> tuple:
+    """What another process needs to register the same components: the plugins loaded here and the
+    components registered from Python (sent by value, e.g. to campaign workers)."""
+    return tuple(_plugins), tuple(_loose.values())
+
+
+def restore(state: tuple) -> None:
+    """Register in this process what ``portable()`` described in another."""
+    load_environment()
+    plugin_refs, loose = state
+    for ref in plugin_refs:
+        load_plugin(ref)
+    for c in loose:
+        have = _registry[c.kind].get(c.name)
+        if have is None or (not have.builtin and have is not c):
+            register(c, replace=True)
+
+
+def load_plugin(ref: str) -> None:
+    """Import a plugin: a module name (``my_package.my_components``) or a path to a .py file; it
+    registers its components when imported (or defines COMPONENTS, registered here)."""
+    if ref in _plugins:
+        return
+    if ref.endswith(".py"):
+        path = Path(ref).resolve()
+        if not path.is_file():
+            raise DeclarationError(f"--plugin: no such file {ref}")
+        name = "dftc_plugin_" + hashlib.sha256(str(path).encode()).hexdigest()[:12]
+        if name in sys.modules:
+            module = sys.modules[name]
+        else:
+            spec = importlib.util.spec_from_file_location(name, path)
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[name] = module
+            spec.loader.exec_module(module)
+    else:
+        try:
+            module = importlib.import_module(ref)
+        except ImportError as e:
+            raise DeclarationError(f"--plugin: cannot import {ref}: {e}") from None
+    for c in getattr(module, "COMPONENTS", ()):
+        if _registry[c.kind].get(c.name) is not c:
+            _add(c)
+    _plugins.append(ref)
+
+
+def plugins() -> tuple[str, ...]:
+    return tuple(_plugins)
+
+
+def load_environment() -> None:
+    """Load the installed entry points and the plugins named in DFTC_PLUGINS (os.pathsep-separated), once."""
+    global _entry_points_loaded
+    if _entry_points_loaded:
+        return
+    _entry_points_loaded = True
+    for ep in entry_points(group=ENTRY_POINTS):
+        obj = ep.load()
+        items = obj if isinstance(obj, (list, tuple)) else getattr(obj, "COMPONENTS", [obj]) \
+            if inspect.ismodule(obj) else [obj]
+        for c in items:
+            if _registry[c.kind].get(c.name) is not c:
+                _add(c)
+    for ref in filter(None, os.environ.get("DFTC_PLUGINS", "").split(os.pathsep)):
+        load_plugin(ref)
+
+
+def names(kind: str) -> tuple[str, ...]:
+    load_environment()
+    return tuple(_registry[kind])
+
+
+def get(kind: str, name: str) -> Component:
+    load_environment()
+    return _registry[kind][name]
+
+
+def components(kind: str | None = None) -> list[Component]:
+    """Every registered component (of ``kind``), built-ins first, in registration order."""
+    load_environment()
+    return [c for k in (KINDS if kind is None else (kind,)) for c in _registry[k].values()]
+
+
+def code(kind: str, name: str) -> int:
+    """The number the compiled loop knows a component by: its place among the kind's."""
+    return names(kind).index(name)
+
+
+def _source_of(fn) -> bytes:
+    f = inspect.getsourcefile(fn.py_func) or ""
+    try:
+        return Path(f).read_bytes()
+    except OSError:
+        return fn.py_func.__code__.co_code
+
+
+def key() -> str:
+    """A hash of what the compiled loop depends on in the registry: every user component's
+    declaration and the source of the files that define its steps (the built-ins are covered by
+    the engine's cache folder, dftc/_cache.py)."""
+    h = hashlib.sha256()
+    for c in components():
+        h.update(f"{c.kind}:{c.name}:{c.columns}:{c.states}:{c.weights}:{c.beside}:{c.acts_on}:"
+                 f"{c.centre}:{c.needs_torque_sensor}:{c.records}:{c.initial}".encode())
+        if not c.builtin:
+            for fn in (c.step, c.update):
+                if fn is not None:
+                    h.update(_source_of(fn))
+    return h.hexdigest()[:12]

@@ -1,0 +1,143 @@
+"""The compiled loop for the registered components: dispatch written out, then the loop compiled.
+
+The loop's functions (engine/loop.py, joint.py, batch_loop.py, components/faults.py) call three
+dispatchers by name: ``observe``/``observe_update`` and ``control`` (a module's observer and
+controller by its code) and ``fault_torque`` (a fault by its kind). For the registered set, this
+module writes their source, one branch per component with the component's blocks as constant
+slices (engine/layout.py), and recompiles the loop's functions over them. A user component is
+thus inlined into the same loop as the built-ins, not called back per step.
+
+The compiled loop is cached on disk under a name that carries the registry's key
+(registry.key()), so that every registered set keeps its own compiled code.
+"""
+from __future__ import annotations
+
+# read by compiled code: the dispatch it writes is inlined into the loop
+
+import types
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from dftc.components import registry
+from dftc.components.signals import Bases, JointSignals
+from dftc.engine.layout import Layout
+
+_SIG = "(p, x, s, m, b, kf, kg, kpo, kpc, Ts)"
+
+
+@dataclass(frozen=True)
+class Loops:
+    """The compiled functions for one registered set, and its module layout."""
+
+    key: str
+    layout: Layout
+    run_loop: object
+    run_batch: object
+    joint_step: object
+    sensed_torques: object
+    add_fault_torques: object
+    source: str
+
+
+def _slices(lay: Layout, c) -> str:
+    p0, p1 = lay.params[c.kind, c.name]
+    s0, s1 = lay.states[c.kind, c.name]
+    return (f"p[{p0}:{p1}], x[{s0}:{s1}], x[{lay.weight_offset(c.kind, c.name)}:"
+            f"{lay.weight_end(c.kind, c.name)}]")
+
+
+def dispatch_source(lay: Layout, faults) -> tuple[str, dict]:
+    """The dispatchers' source and the names it reads (each component's step functions)."""
+    names = {"np": np}
+    obs = [c for c in lay.components if c.kind == "observer"]
+    ctrl = [c for c in lay.components if c.kind == "controller"]
+    by_name = {c.name: c for c in obs}
+
+    def fn(c, which):
+        key = f"{c.kind}_{c.name}_{which}"
+        names[key] = getattr(c, which)
+        return key
+
+    lines = [f"def observe(code, {_SIG[1:]}:"]
+    for i, c in enumerate(obs):
+        lines.append(f"    {'if' if i == 0 else 'elif'} code == {i}:")
+        for other in c.beside:
+            o = by_name[other]
+            lines.append(f"        {fn(o, 'step')}({_slices(lay, o)}, s, m, b, Ts)")
+        lines.append(f"        return {fn(c, 'step')}({_slices(lay, c)}, s, m, b, Ts)")
+    lines.append("    return np.nan")
+    lines.append("")
+    lines.append("def observe_update(code, p, x, s, m, b, u, kf, kg, kpo, kpc, Ts):")
+    for i, c in enumerate(obs):
+        calls = [o for o in (*(by_name[b] for b in c.beside), c) if o.update is not None]
+        lines.append(f"    {'if' if i == 0 else 'elif'} code == {i}:")
+        lines += [f"        {fn(o, 'update')}({_slices(lay, o)}, s, m, b, u, Ts)" for o in calls] or ["        pass"]
+    lines.append("")
+    lines.append(f"def control(code, {_SIG[1:]}:")
+    for i, c in enumerate(ctrl):
+        lines.append(f"    {'if' if i == 0 else 'elif'} code == {i}:")
+        lines.append(f"        return {fn(c, 'step')}({_slices(lay, c)}, s, m, b, Ts)")
+    lines.append("    return np.nan")
+    lines.append("")
+    lines.append("def fault_torque(kind, p, x, k, prog, t, s, q, dq, tau):")
+    for i, c in enumerate(faults):
+        lines.append(f"    {'if' if i == 0 else 'elif'} kind == {i}:")
+        lines.append(f"        return {fn(c, 'step')}(p, x, k, prog, t, s, q, dq, tau)")
+    lines.append("    return np.nan")
+    return "\n".join(lines) + "\n", names
+
+
+def _recompile(dispatcher, replace: dict, tag: str | None):
+    """A copy of a numba function whose globals named in ``replace`` are swapped; cached under
+    ``<qualname>_<tag>`` when ``tag`` is given (else not cached: it is inlined into one that is)."""
+    py = dispatcher.py_func
+    g = dict(py.__globals__)
+    g.update(replace)
+    f = types.FunctionType(py.__code__, g, py.__name__, py.__defaults__, py.__closure__)
+    f.__qualname__ = py.__qualname__ + (f"_{tag}" if tag else "")
+    f.__module__ = py.__module__
+    f.__doc__ = py.__doc__
+    options = {k: v for k, v in dispatcher.targetoptions.items() if k not in ("nopython", "boundscheck")}
+    options["cache"] = tag is not None
+    return njit(**options)(f)
+
+
+_made: dict[str, Loops] = {}
+
+
+def loops() -> Loops:
+    """The compiled loop for the components registered now (made once per registered set)."""
+    key = registry.key()
+    if key in _made:
+        return _made[key]
+    from dftc.components import faults as faults_mod
+    from dftc.engine import batch_loop, joint, loop
+    lay = Layout.of(registry.components("observer") + registry.components("controller"))
+    src, names = dispatch_source(lay, registry.components("fault"))
+    space = dict(names)
+    exec(compile(src, f"<dftc dispatch {key}>", "exec"), space)   # our own generated text, no input
+    inline = {"inline": "always"}
+    d = {n: njit(**inline)(space[n]) for n in ("observe", "observe_update", "control", "fault_torque")}
+    add = _recompile(faults_mod.add_fault_torques, {"fault_torque": d["fault_torque"]}, None)
+    deriv = _recompile(loop._derivative, {"add_fault_torques": add}, None)
+    sensed = _recompile(loop.sensed_torques, {"_derivative": deriv}, key)
+    step = _recompile(joint.joint_step, {"observe": d["observe"], "observe_update": d["observe_update"],
+                                          "control": d["control"], "Bases": Bases, "JointSignals": JointSignals},
+                      key)
+    run = _recompile(loop.run_loop, {"joint_step": step, "_derivative": deriv, "sensed_torques": sensed}, key)
+    batch = _recompile(batch_loop.run_batch, {"run_loop": run}, key)
+    made = Loops(key, lay, run, batch, step, sensed, add, src)
+    _made[key] = made
+    return made
+
+
+def specialize(dispatcher):
+    """A numba function of one's own that calls ``joint_step``, ``run_loop``, ``run_batch`` or
+    ``add_fault_torques`` by name, compiled over the registered components' versions of them."""
+    made = loops()
+    names = {"joint_step": made.joint_step, "run_loop": made.run_loop, "run_batch": made.run_batch,
+             "add_fault_torques": made.add_fault_torques, "sensed_torques": made.sensed_torques}
+    g = dispatcher.py_func.__globals__
+    return _recompile(dispatcher, {k: v for k, v in names.items() if k in g}, made.key)

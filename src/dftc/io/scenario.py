@@ -1,0 +1,476 @@
+"""Scenarios: parse a TOML file, validate every field, fill defaults.
+
+A scenario is plain, read-only data. Every key is checked (io/schema.py): unknown keys, wrong
+types and out-of-range values raise ``ScenarioError`` with a one-line message naming the field
+and what is allowed, and the limits of io/schema.py (file size, nesting, joints, faults, terms,
+steps, record memory) are checked before anything is built. Fault expressions are parsed by
+``dftc.components.expr`` (an AST whitelist); scenario text is never evaluated.
+"""
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+from dftc.components import expr
+from dftc.io import component_specs, realism
+from dftc.io.frozen import FrozenList, freeze, thaw
+from dftc.io.textio import read_text
+from dftc.io.schema import (FAULT_BASE, FDI, FRICTION,  # noqa: F401
+    GRAVITY_VECTOR, JOINT_MODULE, JOINT_PROPS, LINK_MODULE, MAX_FAULTS, MAX_FILE_BYTES, MAX_JOINTS, MAX_MODULES,
+    MAX_NAME, MAX_STEPS, NETWORKS, OBSERVER_LEVELS, PLACEMENT, MAX_RUN, MAX_SEED, REGIMES, REQUIRED,
+    ROBOT_MODELS, SIMULATION, TOP, TRAJECTORY, ScenarioError, check_tree, choice, defaults, limit, list_of_tables,
+    name as check_name, record_bytes, recording, show, integer, sub, table, text)
+
+
+_UNSET = object()
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: read-only data, every field filled.
+
+    Its tables cannot be changed in place (io/frozen.py); ``replace`` returns a changed copy,
+    validated again, so whatever runs is what the object says.
+    """
+
+    name: str
+    description: str
+    robot: str             # model name, "urdf:<file stem>" or "modules"
+    joints: list[dict]     # one property table per joint module (friction, rotor, gear, torque limit)
+    trajectory: list[dict]
+    faults: list[dict]
+    simulation: dict
+    observer: dict
+    controller: dict
+    networks: dict
+    source: str = "<dict>"
+    programs: list = field(default_factory=list, repr=False)
+    robot_spec: dict = field(default_factory=dict)   # the validated [robot] table (without joints)
+    baselines: dict = field(default_factory=lambda: table("baselines", {}, component_specs.specs()["baselines"]))
+    fdi: dict = field(default_factory=lambda: table("fdi", {}, FDI))
+    given: dict = field(default_factory=dict, repr=False, compare=False)   # the table as written
+    seed: int = 0              # keys every random draw and noise stream (engine/noise.py)
+    run: int = 0               # the noise realisation of the seed: 0 the run, 1.. fdi's calibration runs
+    preset: str = "ideal"      # what filled the keys the file leaves out (io/realism.py)
+    uncertainty: dict = field(default_factory=lambda: realism.validate("uncertainty", {}, 0))
+    sensors: dict = field(default_factory=lambda: realism.validate("sensors", {}, 0))
+    actuators: dict = field(default_factory=lambda: realism.validate("actuators", {}, 0))
+    components: dict = field(default_factory=dict)   # the registered user components' tables (components.<name>)
+
+    def __post_init__(self):
+        for name in ("joints", "trajectory", "faults", "simulation", "observer", "controller", "networks",
+                     "robot_spec", "baselines", "fdi", "given", "uncertainty", "sensors", "actuators",
+                     "components"):
+            object.__setattr__(self, name, freeze(getattr(self, name)))
+        object.__setattr__(self, "programs", FrozenList(self.programs))
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joints)
+
+    @property
+    def friction(self) -> list[dict]:
+        return [j["friction"] for j in self.joints]
+
+    def replace(self, changes: str | dict, value=_UNSET) -> "Scenario":
+        """A copy with some fields changed, validated again like a file.
+
+        ``sc.replace("controller.rho2", 5.0)`` or ``sc.replace({"controller.rho2": 5.0, "name": "b"})``;
+        a path is dotted table keys with ``[k]`` for the k-th entry of an array of tables
+        (``"faults[0].onset"``, ``"robot.joints[1].friction.viscous"``). The change applies to the
+        scenario as written, so defaults and presets (``controller.regime``) fill in again.
+        """
+        if isinstance(changes, str):
+            if value is _UNSET:
+                raise TypeError("replace(path, value): the value is missing")
+            changes = {changes: value}
+        elif value is not _UNSET or not isinstance(changes, dict):
+            raise TypeError("replace takes (path, value) or one dict {path: value}")
+        filled = self.to_dict()
+        raw = thaw(self.given or filled)
+        for path, v in changes.items():
+            _set_path(raw, filled, path, thaw(v))
+        return from_dict(raw, self.source)
+
+    def with_simulation(self, **changes) -> "Scenario":
+        """A copy with some [simulation] fields changed (validated again)."""
+        return self.replace({f"simulation.{k}": v for k, v in changes.items()})
+
+    def with_uncertainty(self, joint: int | None = None, **values) -> "Scenario":
+        """A copy with [uncertainty] keys set for every joint, or for ``joint`` (1-based) only.
+
+        ``sc.with_uncertainty(mass_spread=0.1, payload_mass=1.0)``, ``sc.with_uncertainty(2, friction=0.3)``.
+        """
+        return self._with_realism("uncertainty", joint, values)
+
+    def with_sensors(self, joint: int | None = None, **values) -> "Scenario":
+        """A copy with [sensors] keys set for every joint, or for ``joint`` only (``torque_noise=0.01``)."""
+        return self._with_realism("sensors", joint, values)
+
+    def with_actuators(self, joint: int | None = None, **values) -> "Scenario":
+        """A copy with [actuators] keys set for every joint, or for ``joint`` only (``bandwidth=100.0``)."""
+        return self._with_realism("actuators", joint, values)
+
+    def _with_realism(self, name: str, joint, values: dict) -> "Scenario":
+        if joint is None:
+            return self.replace({f"{name}.{k}": v for k, v in values.items()})
+        table = thaw(getattr(self, name))
+        entries = [e for e in table["per_joint"] if e["joint"] != joint]
+        old = next((e for e in table["per_joint"] if e["joint"] == joint), {"joint": joint})
+        entries.append({**old, **values})
+        return self.replace(f"{name}.per_joint", entries)
+
+    def _robot_table(self) -> dict:
+        """The [robot] table as a scenario file writes it."""
+        table = thaw(self.robot_spec)
+        if "modules" not in table:          # modules carry their own joint properties
+            table["joints"] = thaw(self.joints)
+        if table.get("tip_link", 0) is None:
+            del table["tip_link"]
+        return table
+
+    @staticmethod
+    def _realism_table(filled) -> dict:
+        table = thaw(filled)
+        if table.get("payload_com", 0) is None:
+            del table["payload_com"]
+        if not table["per_joint"]:
+            del table["per_joint"]
+        return table
+
+    def is_ideal(self) -> bool:
+        """The modules know their arm exactly, sense perfectly and their actuators are ideal."""
+        return all(realism.is_ideal(getattr(self, t), t) for t in realism.TABLES)
+
+    def to_dict(self) -> dict:
+        """Every field, defaults filled, as plain (mutable) dicts and lists."""
+        sim = {k: v for k, v in self.simulation.items() if v is not None}
+        raw = thaw({
+            "name": self.name, "description": self.description,
+            "robot": self._robot_table(),
+            "trajectory": self.trajectory, "faults": self.faults, "simulation": sim,
+            "observer": self.observer, "controller": self.controller, "networks": self.networks,
+            "baselines": self.baselines, "fdi": self.fdi, "seed": self.seed, "run": self.run,
+            "preset": self.preset, "uncertainty": self._realism_table(self.uncertainty),
+            "sensors": self._realism_table(self.sensors), "actuators": self._realism_table(self.actuators),
+        })
+        if not self.description:  # optional; from_dict fills "" but rejects it when given
+            del raw["description"]
+        if self.components:
+            raw["components"] = thaw(self.components)
+        return raw
+
+
+_STEP = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
+
+
+def _path_steps(path: str) -> list:
+    """``"faults[0].onset"`` -> ["faults", 0, "onset"]; a ``.k`` step of digits is an index too."""
+    if not isinstance(path, str) or not path:
+        raise ScenarioError(f"replace: a path is a string such as 'controller.rho2', got {path!r}")
+    steps: list = []
+    for part in path.split("."):
+        if part.isdigit():
+            steps.append(int(part))
+            continue
+        m = _STEP.match(part)
+        if not m:
+            raise ScenarioError(f"replace: {path!r} is not a field path (keys joined by '.', [k] for an entry)")
+        steps.append(m.group(1))
+        steps += [int(k) for k in re.findall(r"\[(\d+)\]", m.group(2))]
+    return steps
+
+
+def _set_path(raw, filled, path: str, value) -> None:
+    """Set ``path`` in ``raw`` (the scenario as written). A table the file left out starts empty
+    (defaults and presets fill it again, as they did); an array the file left out is taken
+    from ``filled`` (the same scenario with defaults) before descending into it."""
+    steps = _path_steps(path)
+    node, full = raw, filled
+    for depth, key in enumerate(steps):
+        where = "".join(f"[{k}]" if isinstance(k, int) else f".{k}" for k in steps[:depth + 1]).lstrip(".")
+        last = depth == len(steps) - 1
+        if isinstance(key, int):
+            if not isinstance(node, list) or key >= len(node):
+                size = len(node) if isinstance(node, list) else 0
+                raise ScenarioError(f"replace: {where}: no entry {key} (the array has {size})")
+        elif not isinstance(node, dict):
+            raise ScenarioError(f"replace: {where}: {'.'.join(map(str, steps[:depth]))} is not a table")
+        if last:
+            node[key] = value
+            return
+        sub_full = _get(full, key)
+        if isinstance(key, str) and key not in node:
+            node[key] = thaw(sub_full) if isinstance(sub_full, list) else {}
+        node, full = node[key], sub_full
+
+
+def _get(node, key):
+    if isinstance(key, int):
+        return node[key] if isinstance(node, list) and key < len(node) else None
+    return node.get(key) if isinstance(node, dict) else None
+
+
+def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
+    """Validate a parsed scenario table; raises ScenarioError on the first problem."""
+    if not isinstance(raw, dict):
+        raise ScenarioError("scenario: expected a table")
+    check_tree(raw)
+    unknown = sorted(set(raw) - TOP)
+    if unknown:
+        raise ScenarioError(f"{unknown[0]}: unknown top-level key (allowed: {', '.join(sorted(TOP))})")
+    if "name" not in raw:
+        raise ScenarioError("name: required field is missing")
+    name = check_name("name", raw["name"])
+    seed = integer(0, MAX_SEED)("seed", raw["seed"]) if "seed" in raw else 0
+    run = integer(0, MAX_RUN)("run", raw["run"]) if "run" in raw else 0
+    preset = choice(*realism.PRESETS_NAMES)("preset", raw["preset"]) if "preset" in raw else "ideal"
+    given = raw
+    raw = realism.apply_preset(raw, preset)
+    description = text()("description", raw["description"]) if "description" in raw else ""
+
+    if "robot" not in raw:
+        raise ScenarioError("robot: required table is missing ([robot] with model, urdf or modules)")
+    label, robot_spec, joints = _robot(raw["robot"], source)
+    n = len(joints)
+
+    if "trajectory" not in raw:
+        raise ScenarioError("trajectory: required (one [[trajectory]] table per joint)")
+    traj_raw = list_of_tables("trajectory", raw["trajectory"])
+    if len(traj_raw) != n:
+        raise ScenarioError(f"trajectory: expected {n} [[trajectory]] tables (one per joint), got {len(traj_raw)}")
+    trajectory = [table(f"trajectory[{i}]", t, TRAJECTORY) for i, t in enumerate(traj_raw)]
+
+    simulation = _simulation(raw.get("simulation", {}), n)
+    faults, programs = _faults(raw.get("faults", []), n, simulation["duration"])
+
+    spec = component_specs.specs()
+    observer = table("observer", raw.get("observer", {}), spec["observer"])
+    if observer["level"] in ("torque_sensor", "oracle") and observer["bandwidth"] * simulation["control_period"] > 1.0:
+        raise ScenarioError(f"observer.bandwidth: must be at most 1 / control_period = "
+                            f"{1.0 / simulation['control_period']:g} 1/s, got {observer['bandwidth']:g}")
+    ct_raw = raw.get("controller", {})
+    if isinstance(ct_raw, dict) and ct_raw.get("regime") == "practical":
+        from dftc.studies.regimes import PRACTICAL
+        ct_raw = {**PRACTICAL, **ct_raw}
+    controller = table("controller", ct_raw, spec["controller"])
+    band = controller["g_band"]
+    if not 0.0 < band[0] <= 1.0 <= band[1]:
+        raise ScenarioError(f"controller.g_band: expected [low, high] with 0 < low <= 1 <= high, got {show(band)}")
+    networks = table("networks", raw.get("networks", {}), NETWORKS)
+    baselines = table("baselines", raw.get("baselines", {}), spec["baselines"])
+    components = table("components", raw.get("components", {}), spec["components"])
+    fdi = table("fdi", raw.get("fdi", {}), FDI)
+    tables = {t: realism.validate(t, raw.get(t, {}), n) for t in realism.TABLES}
+    if not round(tables["uncertainty"]["payload_at"] / simulation["dt"]) < recording(simulation)[0]:
+        raise ScenarioError(f"uncertainty.payload_at: must be before the last step of the run (simulation.duration"
+                            f" = {simulation['duration']:g} s, dt = {simulation['dt']:g} s), got "
+                            f"{tables['uncertainty']['payload_at']:g}")
+    return Scenario(name, description, label, joints, trajectory, faults, simulation,
+                    observer, controller, networks, source, programs, robot_spec, baselines, fdi, given=given,
+                    seed=seed, run=run, preset=preset, components=components, **tables)
+
+
+def _simulation(data, n: int) -> dict:
+    """The [simulation] table, with its time grid and record buffer checked against the limits."""
+    sim = table("simulation", data, SIMULATION)
+    for key in ("q0", "dq0"):
+        if sim[key] is not None and len(sim[key]) != n:
+            raise ScenarioError(f"simulation.{key}: expected {n} values, got {len(sim[key])}")
+    dt = sim["dt"]
+    ratio = sim["control_period"] / dt
+    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        raise ScenarioError(f"simulation.control_period: must be a whole multiple of dt = {dt:g}, "
+                            f"got {sim['control_period']:g}")
+    steps = sim["duration"] / dt
+    if steps > MAX_STEPS:
+        raise ScenarioError(f"simulation.duration: at most {MAX_STEPS:.0e} steps of dt, got {steps:.3g}; "
+                            "raise dt or shorten the run")
+    if abs(steps - round(steps)) > 1e-9 * steps:
+        raise ScenarioError(f"simulation.duration: must be a whole multiple of dt = {dt:g}, got {sim['duration']:g}")
+    if sim["duration"] < sim["control_period"] * (1.0 - 1e-9):
+        raise ScenarioError(f"simulation.duration: must be at least one control period "
+                            f"({sim['control_period']:g} s), got {sim['duration']:g}")
+    n_rec = recording(sim)[3]
+    need = record_bytes(n, n_rec) / 2 ** 20
+    if need > sim["max_record_mb"]:
+        raise ScenarioError(f"simulation.max_record_mb: the record buffer needs {need:.4g} MiB "
+                            f"(8 (19 n + 1) N bytes, n = {n} joints, N = {n_rec} samples), more than the limit "
+                            f"{sim['max_record_mb']:g}; raise record_every, lower max_samples or raise max_record_mb")
+    return sim
+
+
+def _faults(data, n: int, duration: float) -> tuple[list[dict], list]:
+    """The [[faults]] tables and their expression programs."""
+    faults, programs = [], []
+    for k, f in enumerate(list_of_tables("faults", data, MAX_FAULTS)):
+        kinds = component_specs.specs()["fault_kinds"]
+        kind = f.get("kind", "expression" if "expression" in f else None)
+        if not isinstance(kind, str) or kind not in kinds:
+            raise ScenarioError(f"faults[{k}].kind: must be one of {', '.join(map(repr, kinds))}, "
+                                f"got {show(kind)}")
+        f = table(f"faults[{k}]", f, {**FAULT_BASE, "kind": (choice(*kinds), kind), **kinds[kind]})
+        if f["joint"] > n:
+            raise ScenarioError(f"faults[{k}].joint: must be in [1, {n}], got {f['joint']}")
+        if not f["onset"] < duration:
+            raise ScenarioError(f"faults[{k}].onset: must be before the end of the run "
+                                f"(simulation.duration = {duration:g} s), got {f['onset']:g}")
+        try:
+            programs.append(expr.parse(f["expression"] if kind == "expression" else "0"))
+        except expr.ExpressionError as exc:
+            raise ScenarioError(f"faults[{k}].expression: {exc}") from None
+        faults.append(f)
+    return faults, programs
+
+
+def _robot(data, source: str) -> tuple[str, dict, list[dict]]:
+    """The [robot] table: exactly one of ``model``, ``urdf``, ``modules``.
+
+    Returns (label, canonical table, one property table per joint module).
+    """
+    if not isinstance(data, dict):
+        raise ScenarioError(f"robot: expected a table, got {type(data).__name__}")
+    kinds = [k for k in ("model", "urdf", "modules") if k in data]
+    if len(kinds) != 1:
+        raise ScenarioError("robot: give exactly one of model, urdf, modules"
+                            + (f", got {', '.join(kinds)}" if kinds else ""))
+    if kinds[0] == "modules":
+        return _modules(data)
+    if kinds[0] == "urdf":
+        t = table("robot", data, {"urdf": (text(4096), REQUIRED), "tip_link": (text(1000), None),
+                                  "gravity": GRAVITY_VECTOR, "joints": (list_of_tables, [])})
+        t["urdf"] = _urdf_path(t["urdf"], source)
+        from dftc.robot.arms import load_urdf_arm
+        from dftc.robot.urdf import UrdfError
+        try:
+            arm = load_urdf_arm(t)
+        except UrdfError as exc:
+            raise ScenarioError(f"robot.urdf: {exc}") from None
+        n, limits = arm.chain.n, list(arm.effort_limits)
+        if n > MAX_JOINTS:
+            raise ScenarioError(f"robot.urdf: at most {MAX_JOINTS} joints, the arm has {n}")
+        label = "urdf:" + Path(t["urdf"]).stem
+    else:
+        t = table("robot", data, {"model": (choice(*ROBOT_MODELS), REQUIRED), "joints": (list_of_tables, [])})
+        n, limits, label = ROBOT_MODELS[t["model"]], [math.inf] * ROBOT_MODELS[t["model"]], t["model"]
+    raw_joints = t.pop("joints")
+    if raw_joints and len(raw_joints) != n:
+        raise ScenarioError(f"robot.joints: the arm has {n} joints, got {len(raw_joints)} entries")
+    joints = []
+    for i in range(n):
+        j = table(f"robot.joints[{i}]", raw_joints[i] if raw_joints else {},
+                  {**JOINT_PROPS, "torque_limit": (limit, limits[i])})
+        j["friction"] = table(f"robot.joints[{i}].friction", j["friction"] or {}, FRICTION)
+        joints.append(j)
+    if label == "config_a" and any(j["rotor_inertia"] > 0.0 for j in joints):
+        raise ScenarioError("robot.joints: the closed-form model config_a has no rotor inertia; "
+                            "use model = \"config_a_chain\" for rotor_inertia > 0")
+    return label, t, joints
+
+
+def _modules(data) -> tuple[str, dict, list[dict]]:
+    """``robot.modules``: joint and link modules from the base out, assembled once to check them."""
+    t = table("robot", data, {"modules": (lambda p, v: list_of_tables(p, v, MAX_MODULES), REQUIRED),
+                              "gravity": GRAVITY_VECTOR, "base": (sub(PLACEMENT), defaults(PLACEMENT))})
+    modules = []
+    for k, m in enumerate(t["modules"]):
+        path = f"robot.modules[{k}]"
+        kind = m.get("kind")
+        if kind not in ("joint", "link"):
+            raise ScenarioError(f"{path}.kind: must be 'joint' or 'link', got {show(kind)}")
+        mod = table(path, m, JOINT_MODULE if kind == "joint" else LINK_MODULE)
+        if kind == "joint":
+            mod["friction"] = table(f"{path}.friction", mod["friction"] or {}, FRICTION)
+        modules.append(mod)
+    joints = [{k: m[k] for k in JOINT_PROPS} for m in modules if m["kind"] == "joint"]
+    if len(joints) > MAX_JOINTS:
+        raise ScenarioError(f"robot.modules: at most {MAX_JOINTS} joint modules, got {len(joints)}")
+    t["modules"] = modules
+    from dftc.robot.arms import assemble_modules
+    from dftc.robot.modules import AssemblyError
+    try:
+        assemble_modules(t)
+    except AssemblyError as exc:
+        raise ScenarioError(f"robot.{exc}") from None
+    return "modules", t, joints
+
+
+def _urdf_path(ref: str, source: str) -> str:
+    """A shipped URDF name, or a path (relative paths from the scenario file's folder)."""
+    from dftc.robot.urdf import SHIPPED_URDFS
+    if ref in SHIPPED_URDFS:
+        return ref
+    p = Path(ref)
+    if not p.is_absolute() and source not in ("<dict>", ""):
+        p = Path(source).resolve().parent / p
+    try:
+        is_file = p.is_file()
+    except (OSError, ValueError):
+        is_file = False
+    if not is_file:
+        raise ScenarioError(f"robot.urdf: no such file {show(str(p), 200)} (or a shipped name: "
+                            f"{', '.join(SHIPPED_URDFS)})")
+    return str(p)
+
+
+def load(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file."""
+    return from_dict(read_toml(path), str(Path(path)))
+
+
+def read_toml(path: str | Path, what: str = "scenario file") -> dict:
+    """The parsed TOML of a regular file of at most MAX_FILE_BYTES; ScenarioError naming the file."""
+    p = Path(path)
+    where = show(str(p), 200).strip("'\"")
+    try:
+        text_ = read_text(p, what, MAX_FILE_BYTES)
+    except OSError as exc:
+        raise ScenarioError(f"{where}: cannot read file ({exc.strerror or exc})") from None
+    except ValueError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+    try:
+        raw = tomllib.loads(text_)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{where}: not valid TOML ({' '.join(str(exc).split())})") from None
+    except RecursionError:
+        raise ScenarioError(f"{where}: not valid TOML here (nested too deeply)") from None
+    except ValueError as exc:    # e.g. an integer of more than 4300 digits
+        raise ScenarioError(f"{where}: not valid TOML ({show(str(exc), 120)})") from None
+    return raw
+
+
+PAPER = ("paper_config_a", "paper_config_b")     # the paper's two simulations
+SHIPPED = ("paper_config_a", "paper_config_b", "modular_config_a", "modular_3dof", "modular_5dof", "modular_6dof",
+           "ur5_arm", "panda_arm", "library_incipient_a", "library_intermittent_a", "library_loss_of_effectiveness_a",
+           "realistic_config_a")
+
+
+def shipped(name: str) -> Scenario:
+    """One of the scenario files that ship inside the package, by name."""
+    return packaged("scenario", name, SHIPPED, load)
+
+
+def resolve(ref: str) -> Scenario:
+    """A scenario file, or a shipped scenario by name."""
+    return name_or_file("scenario", ref, SHIPPED, shipped, load)
+
+
+def packaged(what: str, name: str, names: tuple, load_file):
+    """``load_file`` of the package's file ``<what>s/<name>.toml``, ``name`` one of ``names``."""
+    if name not in names:
+        raise ScenarioError(f"{what}: unknown shipped {what} {show(name)} (shipped: {', '.join(names)})")
+    with resources.as_file(resources.files("dftc") / f"{what}s" / f"{name}.toml") as p:
+        return load_file(p)
+
+
+def name_or_file(what: str, ref: str, names: tuple, by_name, by_path):
+    """The shipped ``what`` called ``ref`` when no file of that name is here, else the file ``ref``."""
+    if ref in names and not Path(ref).exists():
+        return by_name(ref)
+    if not Path(ref).exists() and not ref.endswith(".toml") and "/" not in ref:
+        raise ScenarioError(f"{what}: {show(ref)} is neither a file nor a shipped {what} (shipped: {', '.join(names)})")
+    return by_path(ref)
