@@ -15,7 +15,9 @@ from numba import njit
 from dftc.io import scenario
 from dftc.engine import sim
 from dftc.engine.generate import specialize
-from dftc.engine.joint import JointModule, joint_step  # noqa: F401  (what _replay calls)
+from dftc.engine.inputs import JointInputs
+from dftc.engine.joint import joint_step  # noqa: F401  (what _replay calls)
+from dftc.engine.joint_module import JointModule
 from dftc.engine.trajectory import reference
 
 
@@ -23,8 +25,8 @@ from dftc.engine.trajectory import reference
 def _replay(p, x, q, dq, qd, dqd, ddqd, networks, scratch, Ts, u):
     u_then = 0.0           # the command held while each sample was measured (no sensor delay)
     for k in range(q.shape[0]):
-        u[k] = joint_step(p, x, q[k], dq[k], qd[k], dqd[k], ddqd[k], 0.0, 0.0, 0.0, u_then, np.nan, networks,
-                          scratch, Ts)
+        u[k] = joint_step(p, x, JointInputs(q[k], dq[k], qd[k], dqd[k], ddqd[k], 0.0, 0.0, 0.0, u_then, np.nan),
+                          networks, scratch, Ts)
         u_then = u[k]
 
 

@@ -5,11 +5,11 @@ import pytest
 
 from dftc.engine import layout as L
 from dftc.engine.central import free_motion
-from dftc.engine.joint import JointModule
+from dftc.engine.joint_module import JointModule
 from dftc.studies.regimes import PRACTICAL, variant
 from dftc.robot.chain import gravity_vector, mass_matrix, workspace_size
 from dftc.robot.friction import friction_eq63
-from dftc.io.schema import CONTROLLER
+from dftc.io.component_specs import specs
 from dftc.io.scenario import from_dict, shipped
 from dftc.engine.sim import build, simulate
 
@@ -124,7 +124,7 @@ def test_variants_keep_the_gains_a_practical_file_writes():
                 assert {k: v.controller[k] for k in own} == own, (controller, observer)
                 assert v.controller["k2"] == 150.0 and v.controller["compensate"] is (controller == "dftc")
                 p = variant(sc, controller, "paper", observer, faults)
-                assert {k: p.controller[k] for k in own} == {k: CONTROLLER[k][1] for k in own}
+                assert {k: p.controller[k] for k in own} == {k: specs()["controller"][k][1] for k in own}
                 assert p.controller["k2"] == 150.0 and p.controller["regime"] == "paper"
     pid = variant(sc, "pid", "paper", "local")
     assert pid.controller["kind"] == "pid" and {k: pid.controller[k] for k in own} == own
@@ -168,7 +168,7 @@ def test_pid_integral_stops_while_the_command_is_at_its_limit_and_pushes_further
 
 
 def test_paper_variant_of_a_practical_scenario_has_the_printed_gains():
-    from dftc.io.schema import CONTROLLER
+    CONTROLLER = specs()["controller"]
     raw = shipped("paper_config_a").to_dict()
     raw["controller"] = {"regime": "practical"}
     sc = from_dict(raw)

@@ -9,7 +9,7 @@ import numpy as np
 
 from dftc.io import scenario
 from dftc.engine import sim
-from dftc.engine.joint import JointModule
+from dftc.engine.joint_module import JointModule
 from dftc.robot.closed_form import config_a_params, two_link_forward_dynamics
 from dftc.robot.friction import friction_eq63
 from dftc.engine.trajectory import reference

@@ -117,7 +117,8 @@ def test_bad_faults_are_refused_naming_the_field(fault, needle):
 def test_the_schema_and_the_engine_know_the_same_kinds():
     from dftc.components import registry
     from dftc.components.faults import parameters
-    from dftc.io.schema import FAULT_KINDS
+    from dftc.io.component_specs import specs
+    FAULT_KINDS = specs()["fault_kinds"]
     assert tuple(FAULT_KINDS) == registry.names("fault") == (
         "expression", "bias", "incipient", "intermittent", "oscillatory", "loss_of_effectiveness", "stuck",
         "free_swinging", "saturation")

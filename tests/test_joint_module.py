@@ -10,7 +10,7 @@ import pytest
 from dftc.engine import layout as L
 from dftc.io import scenario
 from dftc.engine import sim
-from dftc.engine.joint import JointModule
+from dftc.engine.joint_module import JointModule
 from dftc.components.local_model import friction, gravity
 
 TS = 1e-4

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from dftc.engine import layout as L
-from dftc.engine.joint import JointModule
+from dftc.engine.joint_module import JointModule
 
 from test_method_observer import (SIGNALS, TS, basis, compare, g_adaptation, nominal_f, observer_by_hand,
                                   param_row, projected_g, sgn, small_networks, state_row, weight_slices, wsum)

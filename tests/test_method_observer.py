@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 from dftc.engine import layout as L
-from dftc.engine.joint import JointModule, Networks
+from dftc.engine.joint_module import JointModule
+from dftc.engine.networks import Networks
 from dftc.components.rbf import RBFLayout
 
 TS = 1e-3        # a longer period than the paper's, so that every increment is well above rounding

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from dftc.engine.joint import Networks
+from dftc.engine.networks import Networks
 from dftc.components.rbf import RBFLayout, rbf_eval, rbf_eval_grid2
 
 

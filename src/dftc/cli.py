@@ -1,5 +1,9 @@
 """The command line: ``dftc run``, ``dftc reproduce``, ``dftc configurations``, ``dftc compare``,
-``dftc evaluate``, ``dftc robustness``, ``dftc campaign`` (and ``dftc campaign replay``), ``dftc validate``.
+``dftc evaluate``, ``dftc robustness``, ``dftc campaign`` (and ``dftc campaign replay``), ``dftc validate``,
+``dftc schema``, ``dftc components``.
+
+``dftc --plugin MODULE_OR_FILE ...`` (repeatable) imports the user's plugin before the command runs,
+so that its components can be named in scenarios (docs/EXTENDING.md); so does DFTC_PLUGINS.
 
 Bad input ends with one line on stderr that names the field and what is
 allowed, and exit code 2, before anything is simulated (the output folders are
@@ -32,6 +36,8 @@ def _parser() -> argparse.ArgumentParser:
         "sliding-mode observer that estimates its actuator fault and a dual closed-loop integral "
         "sliding-mode controller that compensates it (Zhao, Li, Liu, Li, PLoS ONE 2015)."))
     p.add_argument("--version", action="version", version=f"dftc {__version__}")
+    p.add_argument("--plugin", action="append", default=[], metavar="MODULE_OR_FILE",
+                   help="import a module (or a .py file) that registers components; repeatable")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     r = sub.add_parser("run", help="run one or more scenario files", description=(
         "Run scenario TOML files. Writes DIR/<scenario name>/metrics.json, trace.npz and figures. "
@@ -100,6 +106,13 @@ def _parser() -> argparse.ArgumentParser:
                     help="keep trace.npz and metrics.json of these run ids (e.g. 0,5,10-20) in DIR/traces/")
     cg.add_argument("--docs", default=None, help="also write CAMPAIGNS.md and figures/campaign/ into this folder")
     cg.add_argument("--quiet", action="store_true", help="no progress bar (it is drawn only on a terminal)")
+    sc_ = sub.add_parser("schema", help="print the JSON Schema of scenario files (registered components included)",
+                         description="The JSON Schema (draft 2020-12) of a scenario file, from the same declarations "
+                                     "the scenario check uses; docs/scenario.schema.json is this output.")
+    sc_.add_argument("--out", default=None, help="write it to this file instead of stdout")
+    sub.add_parser("components", help="list the registered observers, controllers and faults with their parameters",
+                   description="Every component a scenario may name: its kind, its table and each parameter's "
+                               "default, range and doc.")
     v = sub.add_parser("validate", help="check a scenario file and exit", description=(
         "Parse and validate a scenario file; print its name and joint count, or the first problem."))
     v.add_argument("scenario")
@@ -287,8 +300,50 @@ def _outputs(args) -> None:
             prepare_output(args.docs, option="--docs")
 
 
+def _plugins(argv: list[str]) -> list[str]:
+    """Strip the leading ``--plugin X`` options (before the command) and load them."""
+    from dftc.components import registry
+    refs = []
+    while argv[:1] == ["--plugin"] or (argv and argv[0].startswith("--plugin=")):
+        if argv[0] == "--plugin":
+            if len(argv) < 2:
+                raise registry.DeclarationError("--plugin: expected a module name or a .py file")
+            refs.append(argv[1])
+            argv = argv[2:]
+        else:
+            refs.append(argv[0].split("=", 1)[1])
+            argv = argv[1:]
+    registry.load_environment()
+    for ref in refs:
+        registry.load_plugin(ref)
+    return argv
+
+
+def _components() -> str:
+    from dftc.components import registry
+    lines = []
+    for c in registry.components():
+        where = f"[{c.table}]" if c.kind != "fault" else "its [[faults]] entry"
+        flag = " (centralized)" if c.centre else ""
+        lines.append(f"{c.kind} {c.name}{flag}: {c.doc}; parameters in {where}"
+                     + ("" if c.builtin else " (registered)"))
+        for p in c.params:
+            rng = "" if p.type in ("boolean", "expression") else (
+                f" in {'(' if p.lo_open else '['}{'-inf' if p.lo is None else f'{p.lo:g}'}, "
+                f"{'inf' if p.hi is None else f'{p.hi:g}'}{')' if p.hi_open else ']'}")
+            default = "required" if p.required else f"default {p.default}"
+            lines.append(f"    {p.name}: {p.doc} ({p.type}{rng}, {default})")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    from dftc.components.declare import DeclarationError
+    try:
+        argv = _plugins(argv)
+    except DeclarationError as exc:
+        print(f"dftc: error: {one_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     replaying = argv[:2] == ["campaign", "replay"]
     args = None if replaying else _parser().parse_args(argv)
     from dftc.engine.batch import BatchError, check_threads
@@ -301,6 +356,19 @@ def main(argv: list[str] | None = None) -> int:
             return _campaign(args)
         check_threads(getattr(args, "threads", None))   # every command that takes --threads
         _outputs(args)
+        if args.command == "schema":
+            import json
+            from dftc.io.json_schema import scenario_schema
+            text = json.dumps(scenario_schema(), indent=1) + "\n"
+            if args.out:
+                from dftc.io.atomic import write_text
+                write_text(Path(args.out), text)
+            else:
+                sys.stdout.write(text)
+            return 0
+        if args.command == "components":
+            print(_components())
+            return 0
         if args.command == "validate":
             sc = _load(args.scenario)
             print(f"{sc.name}: valid ({sc.n_joints} joints, {len(sc.faults)} faults)")

@@ -41,6 +41,16 @@ PARAMS = (
     Param("theta_p_max", 20.0, "upper bound of each theta_ip weight (projection)", lo=0.0),
     Param("compensate", True, "subtract the fault estimate in Eq (48)", type="boolean"),
 )
+# the practical gain regime (scenario controller.regime = "practical", docs/EVALUATION.md): the
+# keys a [controller] table does not write take these values
+PRACTICAL = {
+    "rho2": 5.0,             # switching gain of Eq (48), 1/40 of the printed 200
+    "boundary_layer": 0.05,  # sat(s_iv / 0.05) instead of sgn(s_iv): no chatter at the sample rate
+    "mu": 100.0,             # linear s_iv gain of Eq (48) (printed: 0.01), the loop's stiffness
+    "eta_p": 0.0,            # the robust weight theta_ip of Eq (55) does not adapt: it would grow
+                             # with the unmodelled coupling and act as a hidden high gain
+}
+
 K1, K2, RHO1, RHO2, MU, ETA_F, ETA_G, ETA_P, PHI, P_DEADZONE, P_MAX, COMPENSATE = range(len(PARAMS))
 STATES = ("int_ep", "int_ev", "s_p", "s_v", "uc")
 INT_EP, INT_EV, S_P, S_V, UC = range(len(STATES))

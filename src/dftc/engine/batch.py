@@ -13,12 +13,13 @@ import numba
 import numpy as np
 
 from dftc.engine.generate import loops
+from dftc.engine.inputs import Arms, Grid, Models, Modules, Record
 from dftc.components.faults import FaultTable
 from dftc.robot.plant import local_array
 from dftc.io.scenario import Scenario
 from dftc.engine.compile_notice import compiling
 from dftc.io.schema import record_bytes, recording
-from dftc.engine.sim import build, engine_kind, initial_states, make_trace, record_buffers, record_every
+from dftc.engine.build import build, engine_kind, initial_states, make_trace, record_buffers, record_every
 from dftc.io.trace import Trace
 
 SHARED_SIMULATION = ("dt", "duration", "control_period", "record_every", "max_samples", "integrator")
@@ -130,22 +131,24 @@ def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list
     out = np.zeros((B, 4), dtype=np.int64)
     dt = b0.scenario.simulation["dt"]
     local = np.stack([local_array(b.local) for b in built])
-    head = (cf, _kinematics(plants[0]), _inertial(plants), work, friction, local, faults.compiled(dt), fault_start,
-            terms, counts, offsets, jp)
-    tail = (models[0][0], _kinematics(models[0]), _inertial(models), np.stack([b.model.friction for b in built]),
-            np.stack([b.hw for b in built]), np.stack([b.key for b in built]),
-            np.stack([b.pickup for b in built]), out)
+    arms = Arms(cf, _kinematics(plants[0]), _inertial(plants), work, friction, local,
+                np.stack([b.pickup for b in built]))
+    models_ = Models(models[0][0], _kinematics(models[0]), _inertial(models), np.stack([b.model.friction for b in built]))
+    hw, key = np.stack([b.hw for b in built]), np.stack([b.key for b in built])
+    trajs = (terms, counts, offsets)
     run_batch = loops().run_batch
     previous = numba.get_num_threads()
     numba.set_num_threads(threads or previous)
     try:
         # a zero-step call compiles (or loads from the disk cache) outside the timing
-        with compiling(f"batches of {engine_kind(b0)}"):
-            run_batch(*head, np.stack([initial_states(b) for b in built]), networks, q0, dq0, dt, 0, b0.ctrl_every,
-                      1, div, rec_t[:, :0], rec[:, :, :0], *tail)
+        with compiling(engine_kind(b0) if B == 1 else f"batches of {engine_kind(b0)}"):
+            run_batch(arms, models_, faults.compiled(dt), fault_start, trajs,
+                      Modules(jp, np.stack([initial_states(b) for b in built]), networks, hw, key),
+                      Grid(q0, dq0, dt, 0, b0.ctrl_every, 1, div), Record(rec_t[:, :0], rec[:, :, :0]), out)
         js = np.stack([initial_states(b) for b in built])
         t0 = time.perf_counter()
-        run_batch(*head, js, networks, q0, dq0, dt, b0.n_steps, b0.ctrl_every, every, div, rec_t, rec, *tail)
+        run_batch(arms, models_, faults.compiled(dt), fault_start, trajs, Modules(jp, js, networks, hw, key),
+                  Grid(q0, dq0, dt, b0.n_steps, b0.ctrl_every, every, div), Record(rec_t, rec), out)
         wall = time.perf_counter() - t0
     finally:
         numba.set_num_threads(previous)

@@ -74,6 +74,12 @@ class Layout:
     def state_width(self, sizes: dict) -> int:
         return self.weight_start + sum(sizes[w] for c in self.components for w in c.weights)
 
+    def initial_state(self, row, q0: float, dq0: float) -> None:
+        """Each component's declared initial states into a module's state row (the rest stays as is)."""
+        for c in self.components:
+            for name, v in c.initial.items():
+                row[self.state_column(c.kind, c.name, name)] = q0 if v == "q" else dq0 if v == "dq" else v
+
     def state_column(self, kind: str, name: str, state: str) -> int:
         c = next(c for c in self.components if (c.kind, c.name) == (kind, name))
         return self.states[kind, name][0] + c.states.index(state)

@@ -24,6 +24,7 @@ from numba import njit
 
 from dftc.engine import layout as L
 from dftc.components.faults import add_fault_torques
+from dftc.engine.inputs import JointInputs
 from dftc.engine.joint import joint_step
 from ..robot.plant import accelerations
 from dftc.engine.trajectory import reference
@@ -64,10 +65,8 @@ def sensed_torques(plant_cf, plant_chain, work, friction, faults, step, t, q, dq
 
 
 @njit(cache=True, error_model="numpy")
-def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js, networks, q0, dq0,
-             dt, n_steps, ctrl_every, rec_every, div_limit, rec_t, rec, model_cf, model_chain, model_friction,
-             hw, key, pickup):
-    """Run n_steps plant steps of size dt; returns (n_recorded, steps_done, status, bad_joint).
+def run_loop(arm, model, faults, traj, modules, grid, record):
+    """Run grid.n_steps plant steps of size grid.dt; returns (n_recorded, steps_done, status, bad_joint).
 
     Nothing is raised on non-finite or absurd values (IEEE arithmetic, error_model numpy; the
     plant gives NaN accelerations where it has none). The run stops at the first of: a module's
@@ -77,17 +76,18 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
     samples recorded before it are kept; where the record has room, the slot after them holds
     the state it stopped in (see ``_stopped``), outside the n_recorded samples.
 
-    ``(plant_cf, plant_chain)`` is Plant.compiled() of the plant (the truth), ``friction`` its
-    friction table, ``faults`` FaultTable.compiled(dt), ``work`` Plant.workspace(); ``local``
-    (n, 4) the plant's local split of Eq (2) (M_i, and G_i(q_i) = a sin q_i + b cos q_i + c);
-    ``traj`` = (terms, counts, offsets); ``networks`` = the RBF layouts of every joint module;
-    ``jp``, ``js`` the parameter and state rows (one per joint); ``rec`` (19, N, n) is filled.
-    ``(model_cf, model_chain, model_friction)`` is the modules' nominal model of the arm, which
-    the centralized unit uses (engine/central.py); ``hw`` (n, N_HW) the modules' sensors and
-    actuators (engine/hardware.py; rows of zeros: ideal), ``key`` (seed, run) of their noise;
-    ``pickup`` the payload pick-up (arm_model.true_plant; pickup[0] < 0: none). The plant's
-    chain arrays and ``local`` are this run's own: a pick-up changes them in place.
+    The inputs are the records of engine/inputs.py: ``arm`` the plant (the truth), ``model`` the
+    modules' nominal model, ``faults`` FaultTable.compiled(dt), ``traj`` = (terms, counts, offsets),
+    ``modules`` the parameter and state rows of every joint module with their RBF layouts, their
+    sensors and actuators (engine/hardware.py; rows of zeros: ideal) and the noise key (seed, run),
+    ``grid`` the time grid and ``record`` the buffers (19, N, n) it fills. The plant's chain arrays
+    and ``arm.local`` are this run's own: a pick-up changes them in place.
     """
+    plant_cf, plant_chain, work, friction, local, pickup = arm
+    model_cf, model_chain, model_friction = model
+    jp, js, networks, hw, key = modules
+    q0, dq0, dt, n_steps, ctrl_every, rec_every, div_limit = grid
+    rec_t, rec = record
     terms, counts, offsets = traj
     fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis = networks
     n = q0.shape[0]
@@ -110,10 +110,7 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
         sense = sense or jp[i, L.NEEDS_TAU] != 0.0
         oracle = oracle or jp[i, L.GIVEN_FAULT] != 0.0
         central_ctrl = central_ctrl or jp[i, L.GIVEN_TORQUE] != 0.0
-    armature = np.zeros(n)   # the plant's rotor inertias, on the motor side of each sensor
-    if plant_chain is not None:
-        for i in range(n):
-            armature[i] = plant_chain[7][i]
+    armature = _armature(plant_chain, n)   # the plant's rotor inertias, on the motor side of each sensor
     # the modules' hardware: imperfect sensors, actuators with a torque loop (rows of zeros: ideal)
     sensors_on = False
     actuators_on = False
@@ -173,8 +170,9 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
                                        dqd_now, ddqd_now, Ts, sample == 0, oracle, central_ctrl, cw, tau,
                                        f_oracle, u_ct)
             for i in range(n):                     # each joint module, on its own signals
-                u[i] = joint_step(jp[i], js[i], qm[i], dqm[i], qd_now[i], dqd_now[i], ddqd_now[i],
-                                  taum[i], f_oracle[i], u_ct[i], u_then[i], u_next[i], networks, scratch, Ts)
+                u[i] = joint_step(jp[i], js[i], JointInputs(qm[i], dqm[i], qd_now[i], dqd_now[i], ddqd_now[i],
+                                                            taum[i], f_oracle[i], u_ct[i], u_then[i], u_next[i]),
+                                  networks, scratch, Ts)
             for i in range(n):                     # what the modules issued must be numbers
                 if not abs(u[i]) <= _FINITE_MAX:
                     _stopped(js, q, dq, qd_now, u, held, tau, False, t, rec_t, rec, n_rec)
@@ -227,6 +225,17 @@ def run_loop(plant_cf, plant_chain, work, friction, local, faults, traj, jp, js,
                 _stopped(js, q, dq, qd_now, u, held, tau, True, t + dt, rec_t, rec, n_rec)
                 return n_rec, k + 1, DIVERGED, _culprit(q, dq, tau, div_limit)
     return n_rec, n_steps, OK, -1
+
+
+@njit(cache=True)
+def _armature(chain, n):
+    """The chain's rotor inertias (zeros for the closed form, whose chain is None)."""
+    out = np.zeros(n)
+    if chain is None:
+        return out
+    for i in range(n):
+        out[i] = chain[7][i]
+    return out
 
 
 @njit(cache=True)

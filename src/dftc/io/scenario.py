@@ -255,7 +255,7 @@ def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
                             f"{1.0 / simulation['control_period']:g} 1/s, got {observer['bandwidth']:g}")
     ct_raw = raw.get("controller", {})
     if isinstance(ct_raw, dict) and ct_raw.get("regime") == "practical":
-        from dftc.studies.regimes import PRACTICAL
+        from dftc.components.dual_loop import PRACTICAL
         ct_raw = {**PRACTICAL, **ct_raw}
     controller = table("controller", ct_raw, spec["controller"])
     band = controller["g_band"]

@@ -94,6 +94,8 @@ def num(lo: float | None = None, hi: float | None = None, lo_open=False, hi_open
         if x > hi_ or (hi_open and x == hi_):
             raise ScenarioError(f"{path}: must be {'<' if hi_open else '<='} {hi_:g}, got {x:g}")
         return x
+    check.json = {"type": "number", ("exclusiveMinimum" if lo_open else "minimum"): lo_,
+                  ("exclusiveMaximum" if hi_open else "maximum"): hi_}
     return check
 
 
@@ -104,6 +106,7 @@ def integer(lo: int, hi: int):
         if not lo <= v <= hi:
             raise ScenarioError(f"{path}: must be an integer in [{lo}, {hi}], got {show(v)}")
         return v
+    check.json = {"type": "integer", "minimum": lo, "maximum": hi}
     return check
 
 
@@ -113,6 +116,9 @@ def boolean(path, v):
     return v
 
 
+boolean.json = {"type": "boolean"}
+
+
 def text(limit: int = MAX_STRING):
     def check(path, v):
         if not isinstance(v, str) or not v.strip():
@@ -120,6 +126,7 @@ def text(limit: int = MAX_STRING):
         if len(v) > limit:
             raise ScenarioError(f"{path}: at most {limit} characters, got {len(v)}")
         return v
+    check.json = {"type": "string", "minLength": 1, "maxLength": limit}
     return check
 
 
@@ -135,6 +142,7 @@ def choice(*options):
         if not isinstance(v, str) or v not in options:
             raise ScenarioError(f"{path}: must be one of {', '.join(map(repr, options))}, got {show(v)}")
         return v
+    check.json = {"enum": list(options)}
     return check
 
 
@@ -146,6 +154,8 @@ def vector(bound: float = MAX_MAGNITUDE, length: int | None = None):
         if length is not None and len(v) != length:
             raise ScenarioError(f"{path}: expected {length} numbers, got {len(v)}")
         return [num(-bound, bound)(f"{path}[{i}]", x) for i, x in enumerate(v)]
+    check.json = {"type": "array", "items": {"type": "number", "minimum": -bound, "maximum": bound},
+                  **({"minItems": length, "maxItems": length} if length is not None else {})}
     return check
 
 
@@ -160,6 +170,9 @@ def range3(bound: float):
         if cnt > 1 and not hi > lo:
             raise ScenarioError(f"{path}: high must exceed low, got {show(v)}")
         return [lo, hi, cnt]
+    check.json = {"type": "array", "prefixItems": [{"type": "number", "minimum": -bound, "maximum": bound}] * 2
+                  + [{"type": "integer", "minimum": 1, "maximum": 50}], "minItems": 3, "maxItems": 3,
+                  "description": "[low, high, count] of a grid axis"}
     return check
 
 
@@ -177,6 +190,10 @@ def pairs(amplitude: float, frequency: float):
             out.append([num(-amplitude, amplitude)(f"{path}[{k}][0]", pair[0]),
                         num(0.0, frequency)(f"{path}[{k}][1]", pair[1])])
         return out
+    check.json = {"type": "array", "maxItems": MAX_TERMS, "items": {
+        "type": "array", "minItems": 2, "maxItems": 2, "description": "[amplitude, frequency]",
+        "prefixItems": [{"type": "number", "minimum": -amplitude, "maximum": amplitude},
+                        {"type": "number", "minimum": 0.0, "maximum": frequency}]}}
     return check
 
 
@@ -187,13 +204,23 @@ def limit(path, v):
     return num(0.0, lo_open=True)(path, v)
 
 
+limit.json = {"type": "number", "exclusiveMinimum": 0.0, "description": "N m (inf: no limit)"}
+
+
 def inertia(bound: float):
     """3 principal moments [Ixx, Iyy, Izz] or a 3x3 matrix [[...], [...], [...]]."""
     def check(path, v):
         if isinstance(v, list) and len(v) == 3 and all(isinstance(r, list) for r in v):
             return [vector(bound, 3)(f"{path}[{i}]", r) for i, r in enumerate(v)]
         return vector(bound, 3)(path, v)
+    three = vector(bound, 3).json
+    check.json = {"anyOf": [three, {"type": "array", "minItems": 3, "maxItems": 3, "items": three}],
+                  "description": "principal moments [Ixx, Iyy, Izz] or a 3x3 matrix"}
     return check
+
+
+def name_json():
+    return {"type": "string", "minLength": 1, "maxLength": MAX_NAME, "pattern": "^[A-Za-z0-9_-]+$"}
 
 
 def list_of_tables(path, v, most: int | None = None):
@@ -231,8 +258,12 @@ def defaults(spec):
 
 
 def sub(spec):
-    """The check of a nested table."""
-    return lambda p, v: table(p, v, spec)
+    """The check of a nested table (``.spec`` is its spec, for the JSON Schema)."""
+    def check(p, v):
+        return table(p, v, spec)
+    check.spec = spec
+    check.json = {"type": "object"}
+    return check
 
 
 # ----------------------------------------------------------------------------- the tables
@@ -301,16 +332,7 @@ NETWORKS = {
 }
 TOP = {"name", "description", "robot", "trajectory", "faults", "simulation", "observer", "controller", "networks",
        "baselines", "fdi", "seed", "run", "preset", "uncertainty", "sensors", "actuators", "components"}
-# the tables the component declarations define (io/component_specs.py), for the components registered now
-_DECLARED = {"OBSERVER": "observer", "CONTROLLER": "controller", "BASELINES": "baselines",
-             "FAULT_KINDS": "fault_kinds", "COMPONENTS": "components"}
-
-
-def __getattr__(name):
-    if name in _DECLARED:
-        from dftc.io.component_specs import specs
-        return specs()[_DECLARED[name]]
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+# the tables of observers, controllers, baselines, faults and user components: io/component_specs.py
 MAX_SEED = 2 ** 63 - 1          # seed: any non-negative 64-bit integer
 MAX_RUN = 2 ** 32 - 1           # run: the noise realisation of a seed
 

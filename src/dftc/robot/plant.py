@@ -12,7 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from .chain import Chain, forward_dynamics, gravity_vector, mass_matrix, workspace_size
 from .closed_form import config_a_chain, config_a_params, two_link_forward_dynamics
@@ -94,6 +95,25 @@ def build_plant(model: str, friction: np.ndarray) -> Plant:
     raise ValueError(f"robot.model: unknown model {model!r}")
 
 
+def forward(cf_params, chain, q, dq, net, ddq, work):
+    """ddq = M^-1 net: the closed form where ``chain`` is None, else the chain's articulated-body
+    algorithm. Chosen when compiling, by the type of ``chain`` (so a chain held in a record works
+    as well as one passed as an argument)."""
+
+
+@overload(forward, inline="always")
+def _forward(cf_params, chain, q, dq, net, ddq, work):
+    if isinstance(chain, types.NoneType):
+        def closed_form(cf_params, chain, q, dq, net, ddq, work):
+            two_link_forward_dynamics(cf_params, q, dq, net, ddq)
+        return closed_form
+
+    def serial_chain(cf_params, chain, q, dq, net, ddq, work):
+        forward_dynamics(chain[0], chain[1], chain[2], chain[3], chain[4], chain[5], chain[6], chain[7],
+                         q, dq, net, ddq, work)
+    return serial_chain
+
+
 @njit(cache=True, inline="always")
 def accelerations(cf_params, chain, work, friction, q, dq, tau, ddq):
     """ddq = M^-1 (tau - F(q, dq) - C dq - G), Eq (1); tau is the torque the actuators deliver.
@@ -104,8 +124,4 @@ def accelerations(cf_params, chain, work, friction, q, dq, tau, ddq):
     net = work[-n:]
     for i in range(n):
         net[i] = tau[i] - plant_friction(friction[i], q[i], dq[i])
-    if chain is None:
-        two_link_forward_dynamics(cf_params, q, dq, net, ddq)
-    else:
-        forward_dynamics(chain[0], chain[1], chain[2], chain[3], chain[4], chain[5], chain[6], chain[7],
-                         q, dq, net, ddq, work[:-n])
+    forward(cf_params, chain, q, dq, net, ddq, work[:-n])

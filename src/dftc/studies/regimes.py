@@ -7,16 +7,9 @@ scenario's [controller] table does not write itself.
 """
 from __future__ import annotations
 
+from dftc.components.dual_loop import PRACTICAL  # noqa: F401  (the regime's gains)
 from dftc.io.frozen import thaw
 from dftc.io.scenario import MAX_NAME, Scenario, ScenarioError
-
-PRACTICAL = {
-    "rho2": 5.0,             # switching gain of Eq (48), 1/40 of the printed 200
-    "boundary_layer": 0.05,  # sat(s_iv / 0.05) instead of sgn(s_iv): no chatter at the sample rate
-    "mu": 100.0,             # linear s_iv gain of Eq (48) (printed: 0.01), the loop's stiffness
-    "eta_p": 0.0,            # the robust weight theta_ip of Eq (55) does not adapt: it would grow
-                             # with the unmodelled coupling and act as a hidden high gain
-}
 
 CONTROLLERS = ("dftc", "dftc_nocomp", "pid", "computed_torque", "smc")
 

@@ -21,7 +21,7 @@ import math
 from dftc.engine import noise
 from dftc.studies.regimes import variant
 from dftc.io.schema import ScenarioError, show
-from dftc.studies.campaign.spec import FAULT_AXES, MAGNITUDE, Axis, Campaign
+from dftc.studies.campaign.model import FAULT_AXES, MAGNITUDE, Axis, Campaign
 
 S_SAMPLER = 201
 OUTER = ("controller", "regime", "observer", "preset", "seed")   # the standard axes but the fault's

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from dftc.io.atomic import write_text
 from dftc.studies.campaign.heatmap import UNITS, figure_plan
-from dftc.studies.campaign.spec import FAULT_AXES
+from dftc.studies.campaign.model import FAULT_AXES
 from dftc.studies.campaign.summary import STANDARD
 
 ENVELOPE_AXES = ("base", "fault_joint", "fault_kind", "controller", "observer")

@@ -32,7 +32,7 @@ from fractions import Fraction
 import numpy as np
 
 from dftc.studies.robustness import poisson_interval, quantiles
-from dftc.studies.campaign.spec import FAULT_AXES
+from dftc.studies.campaign.model import FAULT_AXES
 
 Z95 = 1.959963984540054             # the 0.975 quantile of the standard normal
 STANDARD = ("base", "controller", "observer", "fault_kind", "fault_magnitude", "fault_joint")
