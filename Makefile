@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
 
-.PHONY: reproduce test docs configurations evaluation robustness campaign bench clean fuzz mutants
+.PHONY: reproduce test docs configurations evaluation robustness campaign bench clean fuzz mutants site schema
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -56,6 +56,19 @@ robustness: $(VENV)/.installed
 # observer level, 10 seeds) on a local Dask cluster -> docs/CAMPAIGNS.md
 campaign: $(VENV)/.installed
 	$(BIN)/dftc campaign campaign_paper --out $(OUT)/campaign --docs docs
+
+# the API reference, built from the docstrings (numpydoc) with every warning an error -> $(OUT)/site
+$(VENV)/.installed-docs: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[docs]'
+	touch $@ $(VENV)/.installed
+
+site: $(VENV)/.installed-docs
+	$(BIN)/python -m sphinx -W --keep-going -q -b html docs/site $(OUT)/site
+	@echo "site: $(OUT)/site/index.html"
+
+# the JSON Schema of scenario files -> docs/scenario.schema.json
+schema: $(VENV)/.installed
+	$(BIN)/dftc schema --out docs/scenario.schema.json
 
 clean:
 	rm -rf $(OUT) .pytest_cache

@@ -28,6 +28,10 @@ realism entries (below).
 - scaling: µs per step of arms with 2 to 12 joints (benchmarks/bench_scaling.py), and the
   real-time factor of the shipped 6-DOF modular arm.
 - peak_mem_600s_mb: peak resident memory of a process that runs 600 s with default recording.
+- components: examples/super_twisting.py + disturbance_observer.py against the built-in smc +
+  torque_sensor (user_component_step_ratio), and dftc + local where the loop also serves the user
+  components against a process with the built-ins alone (registered_components_cost_ratio), in
+  processes of their own (benchmarks/bench_components.py).
 - compile_s_first / compile_s_cached: wall time of a new process that imports dftc and runs a
   0.01 s scenario, with an empty numba cache, then with the cache filled.
 """
@@ -349,7 +353,8 @@ GOALS = [("numpy_over_dftc_paired_median", ">=", 200.0), ("dftc_over_mujoco_eule
          ("modular_6dof_real_time_factor", ">", 20.0),
          ("realism_over_ideal_config_b_paired_median", "<=", 1.25),
          ("realism_over_ideal_config_a_chain_paired_median", "<=", 1.25),
-         ("campaign_over_simulate_many", ">=", 0.85)]
+         ("campaign_over_simulate_many", ">=", 0.85), ("user_component_step_ratio", "<=", 1.2),
+         ("registered_components_cost_ratio", "<=", 1.05)]
 
 
 def campaign() -> dict:
@@ -358,13 +363,19 @@ def campaign() -> dict:
     return campaign_bench()
 
 
+def components() -> dict:
+    """User components against built-ins of similar work, in processes of their own (bench_components.py)."""
+    from bench_components import components_bench
+    return components_bench()
+
+
 def main(argv=None) -> int:
     import numba
     argv = sys.argv[1:] if argv is None else argv
     res = {"machine": {"cpu": cpu_name(), "cpus": os.cpu_count(), "python": sys.version.split()[0],
                        "numpy": np.__version__, "numba": numba.__version__}}
-    for part in (closed_loop, references, uncompiled, joint_step, batch, realism, campaign, scaling, memory,
-                 compile_times):
+    for part in (closed_loop, references, uncompiled, joint_step, batch, realism, campaign, components, scaling,
+                 memory, compile_times):
         t0 = time.perf_counter()
         res.update(part())
         print(f"{part.__name__}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
@@ -423,6 +434,12 @@ def readme_block(r: dict) -> str:
         f"(the campaign at {r['campaign_runs_double']} runs against {r['campaign_runs']}) over "
         f"{r['campaign_s_fixed_2workers']:.2f} s fixed, and 1 worker takes {r['campaign_2workers_speedup']:.2f} × "
         f"as long as 2; starting the LocalCluster takes {r['campaign_cluster_start_s']:.1f} s;",
+        f"- user components compile into the same loop: examples/super_twisting.py + disturbance_observer.py run "
+        f"at {r['user_components_us_per_step']:.2f} µs per step against {r['builtin_smc_torque_sensor_us_per_step']:.2f} "
+        f"for the built-in smc + torque_sensor ({r['user_component_step_ratio']:.2f} ×, `user_component_step_ratio`); "
+        f"with them registered, dftc itself runs at {r['dftc_with_user_components_us_per_step']:.2f} against "
+        f"{r['dftc_builtins_only_us_per_step']:.2f} µs with the built-ins alone "
+        f"({r['registered_components_cost_ratio']:.2f} ×, `registered_components_cost_ratio`);",
         f"- compiling: {r['compile_s_first']:.1f} s for a short run in a new process with an empty cache "
         f"(`compile_s_first`), {r['compile_s_cached']:.1f} s in the next process (`compile_s_cached`), "
         "both process wall times with the imports.",

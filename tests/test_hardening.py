@@ -192,7 +192,7 @@ def test_an_interrupted_write_leaves_the_previous_file_and_no_debris(tmp_path):
 
 
 def test_a_run_whose_trace_cannot_be_saved_keeps_no_torn_files(tmp_path, monkeypatch):
-    from dftc.io import outputs
+    from dftc.studies import outputs
     from dftc.io.trace import Trace
     tr = sim.simulate(shortened(shipped("paper_config_a"), 0.01))
     outputs.write_run(tr, tmp_path, figures=False)
@@ -389,7 +389,7 @@ def test_the_comparison_figure_draws_at_most_max_rows_faulty_joints(tmp_path):
 
 
 def test_an_interrupted_command_exits_130_and_leaves_only_whole_files(tmp_path, capsys, monkeypatch):
-    from dftc.io import outputs
+    from dftc.studies import outputs
     real = outputs.write_run
     calls = []
 

@@ -7,7 +7,7 @@ import pytest
 from dftc.analysis import metrics
 from dftc.io import scenario
 from dftc.engine import sim
-from dftc.io.outputs import write_run
+from dftc.studies.outputs import write_run
 from dftc.io.trace import Trace
 
 

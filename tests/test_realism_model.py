@@ -1,4 +1,4 @@
-"""The modules' nominal model is apart from the plant ([uncertainty]; robot/arm_model.py): the module
+"""The modules' nominal model is apart from the plant ([uncertainty]; engine/arm_model.py): the module
 rows move by exactly the declared factors while the plant stays the truth, spreads are seeded
 uniform draws, the payload is the plant's alone (Pinocchio as the reference), a pick-up changes
 the plant at its time and nothing before it, and the Stribeck term is the plant's alone."""
@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 from scipy import stats
 
-from dftc.robot import arm_model
+from dftc.engine import arm_model
 from dftc.engine import batch, layout as L, sim
 from dftc.robot import friction as fr
 from dftc.robot.plant import local_array

@@ -113,7 +113,7 @@ def compare(scenario: Scenario | str | Path | dict, out_dir: str | Path, threads
     list of dict
         One row per variant and joint, as in ``comparison.csv``.
     """
-    from dftc.io.outputs import prepare_output
+    from dftc.studies.outputs import prepare_output
     from dftc.studies.compare import check, compare as run
     sc = scenario if isinstance(scenario, Scenario) else load(scenario)
     check(sc, threads)

@@ -36,8 +36,24 @@ class DeclarationError(ValueError):
 
 @dataclass(frozen=True)
 class Param:
-    """One scenario parameter: a number in [lo, hi] (open ends where said), a boolean, or a list
-    of ``length`` numbers; ``doc`` is its one-line description (units first)."""
+    """One scenario parameter of a component.
+
+    Parameters
+    ----------
+    name : str
+        Its key in the component's table.
+    default : float, bool or list
+        The value a scenario that leaves it out gets (ignored with ``required``).
+    doc : str
+        One line, units first: what ``dftc components`` and the JSON Schema show.
+    lo, hi : float, optional
+        The allowed range of a number (None: +-1e12); ``lo_open`` / ``hi_open`` exclude the ends.
+    type : str
+        ``"number"``, ``"boolean"``, ``"vector"`` (``length`` numbers) or, for a fault,
+        ``"expression"``.
+    required : bool
+        A scenario must give it.
+    """
 
     name: str
     default: Any
@@ -83,8 +99,29 @@ class Param:
 
 @dataclass(frozen=True, eq=False)
 class Component:
-    """A joint-module component: see the module docstring for the signature of each kind.
+    """A joint-module component: its declaration and its compiled step.
 
+    Parameters
+    ----------
+    name : str
+        What a scenario selects it by (``controller.kind``, ``observer.level``, a fault's ``kind``).
+    kind : str
+        ``"observer"``, ``"controller"`` or ``"fault"``; the module docstring gives each kind's
+        step signature.
+    step : numba function
+        The compiled step (``@njit``, best with ``inline="always"``).
+    params : tuple of Param
+    states : tuple of str
+        Its state variables, kept between samples.
+    weights : tuple of str
+        The RBF networks it learns weights for (``"f"``, ``"g"``, ``"p_observer"``, ``"p_controller"``).
+    update : numba function, optional
+        An observer's update with the command the module issued.
+    doc : str
+        One line.
+
+    Notes
+    -----
     ``columns`` names the entries of its parameter row; by default they are its parameters (a
     boolean as 1/0, a vector entry by entry), else ``row(values, model)`` computes them from its
     validated parameter values and the module's nominal local model (a dict of engine/layout.py

@@ -18,6 +18,7 @@ import importlib.util
 import inspect
 import os
 import sys
+from contextlib import contextmanager
 from importlib.metadata import entry_points
 from pathlib import Path
 
@@ -56,14 +57,36 @@ for _c in BUILTIN:
 
 
 def register(*components: Component, replace: bool = False) -> None:
-    """Make components selectable by name in scenarios; ``replace`` swaps a registered user one."""
+    """Make components selectable by name in scenarios.
+
+    Parameters
+    ----------
+    *components : Component
+        Declarations (components/declare.py); each is checked first.
+    replace : bool
+        Swap a user component already registered under the same kind and name (a built-in
+        is never replaced).
+
+    Raises
+    ------
+    DeclarationError
+        A declaration is inconsistent, or its name is taken.
+    """
     for c in components:
         _add(c, replace)
         _loose[c.kind, c.name] = c
 
 
 def unregister(kind: str, name: str) -> None:
-    """Remove a user component (a built-in stays)."""
+    """Remove a registered user component.
+
+    Parameters
+    ----------
+    kind : str
+        ``"observer"``, ``"controller"`` or ``"fault"``.
+    name : str
+        Its name; a built-in cannot be removed.
+    """
     c = _registry[kind].get(name)
     if c is None or c.builtin:
         raise DeclarationError(f"{kind} {name!r}: not a registered user component")
@@ -92,8 +115,20 @@ def restore(state: tuple) -> None:
 
 
 def load_plugin(ref: str) -> None:
-    """Import a plugin: a module name (``my_package.my_components``) or a path to a .py file; it
-    registers its components when imported (or defines COMPONENTS, registered here)."""
+    """Import a plugin and register the components it lists.
+
+    Parameters
+    ----------
+    ref : str
+        A module name (``my_package.components``) or the path of a ``.py`` file. The module
+        registers its components when imported, or lists them in ``COMPONENTS``. Loading the
+        same plugin twice does nothing.
+
+    Raises
+    ------
+    DeclarationError
+        The file or module cannot be found, or a declaration is refused.
+    """
     if ref in _plugins:
         return
     if ref.endswith(".py"):
@@ -141,11 +176,13 @@ def load_environment() -> None:
 
 
 def names(kind: str) -> tuple[str, ...]:
+    """The registered names of a kind, built-ins first, in the order of their codes."""
     load_environment()
     return tuple(_registry[kind])
 
 
 def get(kind: str, name: str) -> Component:
+    """The registered component of a kind and name."""
     load_environment()
     return _registry[kind][name]
 
@@ -182,3 +219,20 @@ def key() -> str:
                 if fn is not None:
                     h.update(_source_of(fn))
     return h.hexdigest()[:12]
+
+
+@contextmanager
+def isolated():
+    """Registrations inside the block are undone at its end (the built-ins stay): for tests and
+    for trying a component without keeping it."""
+    load_environment()
+    saved = ({k: dict(v) for k, v in _registry.items()}, list(_plugins), dict(_loose))
+    try:
+        yield
+    finally:
+        for k, v in saved[0].items():
+            _registry[k].clear()
+            _registry[k].update(v)
+        _plugins[:] = saved[1]
+        _loose.clear()
+        _loose.update(saved[2])

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dftc.robot import arm_model
+from dftc.engine import arm_model
 from dftc.engine import layout as L
 from dftc.engine import trajectory as traj_mod
 from dftc.engine.loop import BAD_COMMAND, BAD_ESTIMATE, N_RECORDED, OK, R_DQ, R_FA, R_FAHAT, R_Q, R_U
@@ -29,7 +29,7 @@ class Built:
 
     scenario: Scenario
     plant: Plant         # the truth: the arm, its payload and its full friction
-    model: Plant         # the modules' nominal model of it (robot/arm_model.py)
+    model: Plant         # the modules' nominal model of it (engine/arm_model.py)
     hw: np.ndarray       # (n, N_HW) the modules' sensors and actuators (engine/hardware.py)
     key: np.ndarray      # (seed, run) of the noise streams
     pickup: np.ndarray   # the payload pick-up (arm_model.true_plant)
@@ -55,10 +55,16 @@ def networks_of(sc: Scenario) -> Networks:
 
 
 def component_values(sc: Scenario, c) -> dict:
-    """The validated parameter values of component ``c`` in scenario ``sc`` (its declared table)."""
+    """The validated parameter values of component ``c`` in scenario ``sc`` (its declared table).
+
+    A component registered after the scenario was read is not one it selects (it could not name
+    it): its block takes the declared defaults, 0 where a parameter has none."""
     top, _, rest = c.table.partition(".")
     table = getattr(sc, top)
-    return table[rest] if rest else table
+    given = table.get(rest) if rest else table
+    if given is None:
+        return {p.name: (0.0 if p.required else p.default) for p in c.params}
+    return given
 
 
 def module_header(sc: Scenario, lay) -> list[float]:

@@ -114,7 +114,9 @@ def loops() -> Loops:
         return _made[key]
     from dftc.components import faults as faults_mod
     from dftc.engine import batch_loop, joint, loop
-    lay = Layout.of(registry.components("observer") + registry.components("controller"))
+    modular = registry.components("observer") + registry.components("controller")
+    # the built-ins first, so that their columns (engine/layout.py names) do not move
+    lay = Layout.of([c for c in modular if c.builtin] + [c for c in modular if not c.builtin])
     src, names = dispatch_source(lay, registry.components("fault"))
     space = dict(names)
     exec(compile(src, f"<dftc dispatch {key}>", "exec"), space)   # our own generated text, no input
@@ -134,8 +136,19 @@ def loops() -> Loops:
 
 
 def specialize(dispatcher):
-    """A numba function of one's own that calls ``joint_step``, ``run_loop``, ``run_batch`` or
-    ``add_fault_torques`` by name, compiled over the registered components' versions of them."""
+    """Compile a numba function of one's own over the registered components.
+
+    Parameters
+    ----------
+    dispatcher : numba function
+        An ``@njit`` function that calls ``joint_step``, ``run_loop``, ``run_batch``,
+        ``sensed_torques`` or ``add_fault_torques`` by those names.
+
+    Returns
+    -------
+    numba function
+        The same code calling the versions compiled for the components registered now.
+    """
     made = loops()
     names = {"joint_step": made.joint_step, "run_loop": made.run_loop, "run_batch": made.run_batch,
              "add_fault_torques": made.add_fault_torques, "sensed_torques": made.sensed_torques}

@@ -44,7 +44,7 @@ H_ACT_MEAN = 11     # (1 - e^(-w dt)) / (w dt): the step's mean of the loop's re
 H_U_RES = 12        # command resolution [N m]; 0: exact
 N_HW = 13
 
-S_VELOCITY = 101    # noise streams (the arm's draws use signals below 100, robot/arm_model.py)
+S_VELOCITY = 101    # noise streams (the arm's draws use signals below 100, engine/arm_model.py)
 S_TORQUE = 102
 
 

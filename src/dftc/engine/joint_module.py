@@ -11,10 +11,23 @@ from dftc.engine.networks import Networks
 
 
 class JointModule:
-    """Python handle on one joint module: parameters fixed at construction, state inside.
+    """One joint module driven from Python: parameters fixed at construction, state inside.
 
-    >>> jm = JointModule(params_row, networks, Ts=1e-4)    # doctest: +SKIP
-    >>> u = jm.step(q, dq, qd, dqd, ddqd)                   # doctest: +SKIP
+    Parameters
+    ----------
+    params : ndarray
+        The module's parameter row (engine/layout.py), e.g. a row of ``build(scenario).params``.
+    networks : Networks
+        Its RBF layouts (``build(scenario).networks``).
+    Ts : float
+        The sample period [s].
+
+    Examples
+    --------
+    >>> b = build(dftc.load("paper_config_a"))               # doctest: +SKIP
+    >>> jm = JointModule(b.params[0], b.networks, Ts=1e-4)   # doctest: +SKIP
+    >>> jm.reset(0.0, 1.0)                                   # doctest: +SKIP
+    >>> u = jm.step(q, dq, qd, dqd, ddqd)                    # doctest: +SKIP
     """
 
     def __init__(self, params: np.ndarray, networks: Networks, Ts: float):
@@ -37,7 +50,7 @@ class JointModule:
 
     def step(self, q: float, dq: float, qd: float, dqd: float, ddqd: float, tau_s: float | None = None,
              fa_given: float | None = None, u_given: float | None = None) -> float:
-        """Run one sample with this joint's own signals; returns the torque command.
+        """Run one sample with this joint's own signals; returns the torque command [N m].
 
         ``tau_s``: the sensed output torque (needed at observer level torque_sensor); ``fa_given``:
         the centralized oracle's estimate (level oracle); ``u_given``: the centralized

@@ -12,7 +12,7 @@ tau_s = u + f_a - F - J ddq at the end of the last step), and the centralized or
 computed torque (engine/central.py), which need the whole arm's state and model.
 
 The plant is the truth; the modules' parameter rows and the centralized unit use the nominal
-model (robot/arm_model.py). Each module reads its joint through its sensors and acts through its
+model (engine/arm_model.py). Each module reads its joint through its sensors and acts through its
 actuator (engine/hardware.py). A fault acts on what the actuator delivers; the recorded f_a is
 the fault's torque alone, the delivered torque minus what the healthy actuator would deliver
 (u_actuator, recorded too); delivered minus commanded is f_a + u_actuator - u.

@@ -40,20 +40,19 @@ limit) or ``lower > upper``.
 
 from __future__ import annotations
 
-import math
-import xml.etree.ElementTree as ET
-from xml.parsers import expat
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path
 
 import numpy as np
 
-from dftc.io.schema import ANGLE, INERTIA, LENGTH, MASS, MAX_MAGNITUDE
-from dftc.io.textio import one_line, read_text, show
 from .chain import Chain, Link
 from .rigid import CompositeBody as _Body
-from .rigid import Frame as _Frame
+from .urdf_parse import (  # noqa: F401  (the bounds and checks, importable from here)
+    LOCKABLE_TYPES, MAX_ANGLE, MAX_BYTES, MAX_INERTIA, MAX_LENGTH, MAX_MASS, MAX_NUMBER, MOVING_TYPES,
+    UrdfError, _JointSpec, _limits, _parse, _read_file,
+)
+from .urdf_tree import _default_path, _path_to, _tree, _weld
 
 __all__ = [
     "UrdfError",
@@ -65,17 +64,6 @@ __all__ = [
     "MAX_BYTES",
 ]
 
-#: Largest URDF accepted, in bytes (as a file or as text), checked before reading;
-#: the shipped arms are 10-15 kB.
-MAX_BYTES = 1 << 20
-
-# Bounds on the numbers of a URDF, those of a scenario (io/schema.py), so that no product of them
-# overflows while the links are combined: lengths [m], masses [kg], inertias [kg m^2], angles
-# [rad], and every other number (axis components, limits).
-MAX_LENGTH, MAX_MASS, MAX_INERTIA, MAX_ANGLE, MAX_NUMBER = LENGTH, MASS, INERTIA, ANGLE, MAX_MAGNITUDE
-
-MOVING_TYPES = ("revolute", "continuous")
-LOCKABLE_TYPES = ("fixed", "revolute", "continuous", "prismatic", "floating", "planar")
 
 _ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"
 
@@ -89,13 +77,6 @@ _SHIPPED_TIPS: dict[str, str | None] = {
     "panda": "panda_hand",
     "kinova": None,
 }
-
-
-class UrdfError(ValueError):
-    """A URDF that cannot be read as a serial arm of revolute joints (a one-line message)."""
-
-    def __init__(self, message: str):
-        super().__init__(one_line(message))   # names and values come from the file
 
 
 @dataclass(frozen=True)
@@ -124,348 +105,6 @@ class UrdfArm:
     def n(self) -> int:
         """Number of joints."""
         return self.chain.n
-
-
-# ---------------------------------------------------------------------------
-# Rigid transforms and inertias
-# ---------------------------------------------------------------------------
-
-
-# ---------------------------------------------------------------------------
-# XML reading
-# ---------------------------------------------------------------------------
-
-
-class _JointSpec:
-    __slots__ = ("name", "type", "parent", "child", "origin", "axis", "limit")
-
-    def __init__(self, name, type_, parent, child, origin, axis, limit):
-        self.name = name
-        self.type = type_
-        self.parent = parent
-        self.child = child
-        self.origin = origin
-        self.axis = axis
-        self.limit = limit
-
-
-def _floats(
-    text: str | None, count: int, what: str, default: tuple[float, ...], bound: float = MAX_NUMBER
-) -> np.ndarray:
-    if text is None:
-        return np.array(default, dtype=np.float64)
-    parts = text.split()
-    try:
-        values = [float(s) for s in parts]
-    except ValueError:
-        raise UrdfError(f"{what} must be {count} numbers, got {show(text)}") from None
-    if len(values) != count:
-        raise UrdfError(f"{what} must be {count} numbers, got {show(text)}")
-    arr = np.array(values, dtype=np.float64)
-    if not np.all(np.abs(arr) <= bound):  # also refuses inf and nan
-        raise UrdfError(f"{what} must be finite numbers of magnitude <= {bound:g}, got {show(text)}")
-    return arr
-
-
-def _float_attr(
-    elem: ET.Element, attr: str, what: str, default: float | None, bound: float = math.inf
-) -> float | None:
-    """A number attribute; nan is refused, and so is a magnitude above ``bound``."""
-    text = elem.get(attr)
-    if text is None:
-        return default
-    try:
-        value = float(text)
-    except ValueError:
-        raise UrdfError(f"{what} {attr}= must be a number, got {show(text)}") from None
-    if math.isnan(value):
-        raise UrdfError(f"{what} {attr}= must be a number, got {show(text)}")
-    if not abs(value) <= bound:
-        raise UrdfError(f"{what} {attr}= must be finite, of magnitude <= {bound:g}, got {show(text)}")
-    return value
-
-
-def _origin(elem: ET.Element, what: str) -> _Frame:
-    o = elem.find("origin")
-    if o is None:
-        return _Frame.identity()
-    xyz = _floats(o.get("xyz"), 3, f"{what} <origin xyz>", (0.0, 0.0, 0.0), MAX_LENGTH)
-    rpy = _floats(o.get("rpy"), 3, f"{what} <origin rpy>", (0.0, 0.0, 0.0), MAX_ANGLE)
-    return _Frame.from_origin(xyz, rpy)
-
-
-def _read_inertial(link: ET.Element, name: str):
-    """(mass, com, inertia about the com in the link frame) of one link."""
-    inertial = link.find("inertial")
-    what = f"link '{name}'"
-    if inertial is None:
-        return 0.0, np.zeros(3), np.zeros((3, 3))
-    mass_el = inertial.find("mass")
-    mass = 0.0 if mass_el is None else _float_attr(mass_el, "value", f"{what} <mass>", 0.0, MAX_MASS)
-    if not mass >= 0.0:
-        raise UrdfError(f"{what} <mass value> must be >= 0, got {mass!r}")
-    frame = _origin(inertial, f"{what} <inertial>")
-    I = np.zeros((3, 3))
-    inertia_el = inertial.find("inertia")
-    if inertia_el is not None:
-        vals = {}
-        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
-            vals[key] = _float_attr(inertia_el, key, f"{what} <inertia>", 0.0, MAX_INERTIA)
-        I = np.array(
-            [
-                [vals["ixx"], vals["ixy"], vals["ixz"]],
-                [vals["ixy"], vals["iyy"], vals["iyz"]],
-                [vals["ixz"], vals["iyz"], vals["izz"]],
-            ]
-        )
-    # inertia given in the inertial frame: rotate it into the link frame
-    inertia = frame.R @ I @ frame.R.T
-    return float(mass), frame.p.copy(), 0.5 * (inertia + inertia.T)
-
-
-def _read_joint(elem: ET.Element) -> _JointSpec:
-    name = elem.get("name")
-    if not name:
-        raise UrdfError("a <joint> has no name= attribute")
-    what = f"joint '{name}'"
-    type_ = elem.get("type")
-    if type_ not in LOCKABLE_TYPES:
-        raise UrdfError(
-            f"{what} has type {type_!r}; allowed URDF joint types are {', '.join(LOCKABLE_TYPES)}"
-        )
-    ends = {}
-    for tag in ("parent", "child"):
-        el = elem.find(tag)
-        if el is None or not el.get("link"):
-            raise UrdfError(f"{what} needs a <{tag} link=\"...\"/> element")
-        ends[tag] = el.get("link")
-    axis_el = elem.find("axis")
-    axis = _floats(
-        None if axis_el is None else axis_el.get("xyz"), 3, f"{what} <axis xyz>", (1.0, 0.0, 0.0)
-    )
-    limit = {}
-    limit_el = elem.find("limit")
-    if limit_el is not None:
-        for key in ("lower", "upper", "effort", "velocity"):
-            v = _float_attr(limit_el, key, f"{what} <limit>", None)  # checked where used (_limits)
-            if v is not None:
-                limit[key] = v
-    return _JointSpec(name, type_, ends["parent"], ends["child"], _origin(elem, what), axis, limit)
-
-
-def _read_file(p: Path) -> str:
-    """The text of a URDF file: a regular file of at most MAX_BYTES, UTF-8 (checked before reading)."""
-    try:
-        return read_text(p, "URDF", MAX_BYTES)
-    except OSError as exc:
-        raise UrdfError(f"cannot read URDF file {show(str(p), 200)}: {exc.strerror or exc}") from None
-    except ValueError as exc:  # not a regular file, too large, not UTF-8
-        raise UrdfError(f"URDF file {show(str(p), 200)}: {exc}") from None
-
-
-def _refuse_doctype(text: str, source: str) -> None:
-    """Refuse a document type declaration before ElementTree sees the text.
-
-    URDF needs no DTD; refusing it refuses every entity declaration, so no
-    entity is ever expanded (exponential or quadratic blow-up) or fetched.
-    """
-
-    def refuse(*_args):
-        raise UrdfError(
-            f"URDF in {source} has a <!DOCTYPE> declaration; DTDs and entities are not allowed"
-        )
-
-    parser = expat.ParserCreate()
-    parser.StartDoctypeDeclHandler = refuse
-    parser.EntityDeclHandler = refuse
-    try:
-        parser.Parse(text, True)
-    except expat.ExpatError:
-        pass  # reported with its position by the ElementTree parse
-
-
-def _parse(text: str, source: str):
-    if len(text) > MAX_BYTES:
-        raise UrdfError(f"URDF text is {len(text)} characters long (allowed: at most {MAX_BYTES})")
-    if "\x00" in text:  # not XML; the parser would stop reading there
-        raise UrdfError(
-            f"URDF in {source} holds a NUL character at offset {text.index(chr(0))} "
-            "(binary, or UTF-16/32 text? URDF must be UTF-8)"
-        )
-    _refuse_doctype(text, source)
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        msg = " ".join(str(exc).split())
-        line_no, col = getattr(exc, "position", (0, 0))
-        lines = text.splitlines()
-        near = ""
-        if 1 <= line_no <= len(lines):
-            snippet = " ".join(lines[line_no - 1][max(0, col - 40) : col + 20].split())
-            if snippet:
-                near = f" near {snippet!r}"
-        raise UrdfError(f"malformed URDF XML in {source}: {msg}{near}") from None
-    if root.tag != "robot":
-        raise UrdfError(f"URDF root element must be <robot>, got <{root.tag}> in {source}")
-    links: dict[str, tuple] = {}
-    for el in root.findall("link"):
-        name = el.get("name")
-        if not name:
-            raise UrdfError("a <link> has no name= attribute")
-        if name in links:
-            raise UrdfError(f"link '{name}' is defined twice; link names must be unique")
-        links[name] = _read_inertial(el, name)
-    joints: dict[str, _JointSpec] = {}
-    for el in root.findall("joint"):
-        j = _read_joint(el)
-        if j.name in joints:
-            raise UrdfError(f"joint '{j.name}' is defined twice; joint names must be unique")
-        joints[j.name] = j
-    if not links:
-        raise UrdfError(f"URDF robot '{root.get('name', '')}' has no <link>")
-    return root.get("name"), links, joints
-
-
-# ---------------------------------------------------------------------------
-# Tree reduction
-# ---------------------------------------------------------------------------
-
-
-def _tree(links, joints):
-    """(root link, parent joint of each link, child joints of each link)."""
-    parent_joint: dict[str, _JointSpec] = {}
-    children: dict[str, list[_JointSpec]] = {name: [] for name in links}
-    for j in joints.values():
-        for end in (j.parent, j.child):
-            if end not in links:
-                raise UrdfError(f"joint '{j.name}' refers to link '{end}', which is not defined")
-        if j.child in parent_joint:
-            raise UrdfError(
-                f"link '{j.child}' is the child of joints '{parent_joint[j.child].name}' and "
-                f"'{j.name}'; a URDF must be a tree (one parent joint per link)"
-            )
-        parent_joint[j.child] = j
-        children[j.parent].append(j)
-    roots = [name for name in links if name not in parent_joint]
-    if len(roots) != 1:
-        if not roots:
-            raise UrdfError("the URDF joints form a cycle: every link is some joint's child")
-        raise UrdfError(
-            f"the URDF has {len(roots)} root links ({', '.join(repr(r) for r in roots)}); "
-            "exactly one link may be no joint's child"
-        )
-    root = roots[0]
-    # every link reachable from the root (no cycles, no detached parts)
-    seen = {root}
-    stack = [root]
-    while stack:
-        for j in children[stack.pop()]:
-            if j.child not in seen:
-                seen.add(j.child)
-                stack.append(j.child)
-    if len(seen) != len(links):
-        lost = sorted(set(links) - seen)
-        raise UrdfError(
-            f"link '{lost[0]}' is not connected to the root link '{root}' (the joints form a cycle)"
-        )
-    return root, parent_joint, children
-
-
-def _has_moving(link: str, children) -> bool:
-    """Whether the subtree below ``link`` holds a joint that is not fixed."""
-    stack = [link]
-    while stack:
-        for j in children[stack.pop()]:
-            if j.type != "fixed":
-                return True
-            stack.append(j.child)
-    return False
-
-
-def _default_path(root: str, children) -> list[_JointSpec]:
-    """Follow the non-branching moving joints from the root; end after the last one."""
-    path: list[_JointSpec] = []
-    last_moving = 0
-    link = root
-    while True:
-        live = [
-            j for j in children[link] if j.type != "fixed" or _has_moving(j.child, children)
-        ]
-        if not live:
-            return path[:last_moving]
-        if len(live) > 1:
-            names = ", ".join(f"'{j.name}'" for j in live)
-            raise UrdfError(
-                f"link '{link}' branches into joints {names} that lead to moving joints; "
-                "pass tip_link= to choose the arm's last link"
-            )
-        j = live[0]
-        path.append(j)
-        if j.type != "fixed":
-            last_moving = len(path)
-        link = j.child
-
-
-def _path_to(tip: str, root: str, links, parent_joint) -> list[_JointSpec]:
-    if tip not in links:
-        raise UrdfError(
-            f"tip_link '{tip}' is not a link of this URDF; links are {', '.join(sorted(links))}"
-        )
-    path = []
-    link = tip
-    while link != root:
-        j = parent_joint[link]
-        path.append(j)
-        link = j.parent
-    path.reverse()
-    return path
-
-
-def _weld(start: str, stop: _JointSpec | None, links, children, body: _Body | None):
-    """Add every link welded to ``start`` (not through ``stop``) to ``body``.
-
-    Returns the placement of ``stop``'s joint frame in the frame of ``start``
-    (None when ``stop`` is None).
-    """
-    found = None
-    stack = [(start, _Frame.identity())]
-    while stack:
-        name, frame = stack.pop()
-        if body is not None:
-            mass, com, inertia = links[name]
-            body.add(mass, com, inertia, frame)
-        for j in children[name]:
-            placement = frame.compose(j.origin)
-            if j is stop:
-                found = placement
-                continue
-            # any other joint is locked at 0: its child frame is the joint frame
-            stack.append((j.child, placement))
-    return found
-
-
-def _limits(j: _JointSpec):
-    """(effort, velocity, (lower, upper) or None) of a moving joint of the arm, checked.
-
-    A missing ``effort`` or ``velocity`` means no limit (inf); a given one must be in
-    (0, MAX_NUMBER].  ``lower`` and ``upper`` may be infinite, but not in the wrong order.
-    """
-    what = f"joint '{j.name}' <limit"
-    for key in ("effort", "velocity"):
-        v = j.limit.get(key)
-        if v is not None and not 0.0 < v <= MAX_NUMBER:
-            raise UrdfError(
-                f"{what} {key}>: must be a number in (0, {MAX_NUMBER:g}] (leave it out for no limit), got {v!r}"
-            )
-    effort = j.limit.get("effort", math.inf)
-    velocity = j.limit.get("velocity", math.inf)
-    if j.type == "revolute" and "lower" in j.limit and "upper" in j.limit:
-        pos = (float(j.limit["lower"]), float(j.limit["upper"]))
-        if not pos[0] <= pos[1]:
-            raise UrdfError(f"{what} lower upper>: lower must be <= upper, got {pos[0]!r} > {pos[1]!r}")
-    else:
-        pos = None
-    return float(effort), float(velocity), pos
 
 
 def load_urdf(

@@ -13,7 +13,7 @@ import numpy as np
 
 from dftc.io import atomic
 from dftc.io.atomic import write_text
-from dftc.io.outputs import write_run
+from dftc.studies.outputs import write_run
 from dftc.io.scenario import Scenario, shipped
 from dftc.engine.sim import simulate
 

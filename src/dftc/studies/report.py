@@ -15,6 +15,7 @@ TRACKING_BOUND = 1e-3         # rad, the tracking requirement of a reproduction
 PRECISE_NRMSE = 0.05          # what "estimated precisely" is taken to mean
 PRECISE_SETTLING = 0.2        # s
 INDEPENDENCE_BAND = 0.25      # healthy joints' post-onset tracking may change by less than this
+STEP_TOLERANCE = 0.05         # halving the step changes every metric by less than this share
 
 WINDOWS_TEXT = ("Windows (dftc/analysis/metrics.py): pre = [1 s, first onset); post = [own onset + 1 s, end] for a "
                 "faulty joint and [last onset + 1 s, end] for a healthy one (with one fault: [onset + 1 s, end]).")
@@ -141,7 +142,6 @@ def _claim3(res, names) -> list[str]:
 
 
 def _step(res) -> list[str]:
-    from dftc.studies.reproduce import STEP_TOLERANCE
     tol = f"{STEP_TOLERANCE:.0%}"
     L = ["## Dependence on the integration step", "",
          "Each configuration rerun with the plant step halved and quartered (controller sample period "

@@ -9,13 +9,12 @@ from dftc.io import atomic
 from dftc.analysis import fdi
 from dftc.io.atomic import write_text
 from dftc.analysis.metrics import run_metrics
-from dftc.io.outputs import json_safe, write_run
-from dftc.studies.report import write_report
+from dftc.studies.outputs import json_safe, write_run
+from dftc.studies.report import STEP_TOLERANCE, write_report
 from dftc.studies.regimes import check_name_room
 from dftc.io.scenario import PAPER, Scenario, shipped
-from dftc.engine.sim import build, simulate
-
-STEP_TOLERANCE = 0.05
+from dftc.engine.build import build
+from dftc.engine.sim import simulate
 
 
 def fault_free_runs(sc: Scenario) -> list[Scenario]:

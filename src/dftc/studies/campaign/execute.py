@@ -52,7 +52,7 @@ def connect(scheduler, workers: int | None):
 
 
 def _write_traces(store: Store, result: dict) -> None:
-    from dftc.io.outputs import write_run
+    from dftc.studies.outputs import write_run
     for trace, calibration, settings in result["traces"].values():
         write_run(trace, store.dir / "traces", figures=False, fault_free=calibration, fdi_settings=settings)
 

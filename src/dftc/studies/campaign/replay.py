@@ -14,7 +14,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from dftc.io.outputs import prepare_output, write_run
+from dftc.studies.outputs import prepare_output, write_run
 from dftc.io.schema import ScenarioError
 from dftc.io.textio import show
 from dftc.studies.campaign import expand

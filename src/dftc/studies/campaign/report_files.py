@@ -9,7 +9,7 @@ import pyarrow.compute as pc
 
 from dftc.io.atomic import write_text
 from dftc.io.machine import cpu_name
-from dftc.io.outputs import json_safe
+from dftc.studies.outputs import json_safe
 from dftc.studies.campaign.model import MAGNITUDE, SEVERITY, Campaign
 from dftc.studies.campaign.store import Store
 from dftc.studies.campaign.summary import ENVELOPE_LEVEL

@@ -16,7 +16,7 @@ from matplotlib.ticker import NullLocator  # noqa: E402
 
 from dftc.io.atomic import replacing  # noqa: F401
 from dftc.figures.plots import DPI, WIDTH_IN  # noqa: F401
-from dftc.studies.robustness import SWEEP_BASE  # noqa: F401
+from dftc.studies.robustness_cases import SWEEP_BASE  # noqa: F401
 from dftc.io.scenario import OBSERVER_LEVELS  # noqa: F401
 
 SWEEPS = (("noise_sweep", "torque-sensor noise [N m RMS]"), ("mismatch_sweep", "mismatch [x the preset's spreads]"))

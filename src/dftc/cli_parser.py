@@ -1,0 +1,164 @@
+"""The command line's parser: every command, its options and their one-line checks (cli.py runs them)."""
+from __future__ import annotations
+
+import argparse
+
+from dftc import __version__
+from dftc.io.scenario import SHIPPED
+from dftc.io.textio import one_line
+
+
+EXIT_DIVERGED = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {one_line(message)}\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="dftc", description=(
+        "Decentralized fault-tolerant control of modular robot manipulators: each joint runs a "
+        "sliding-mode observer that estimates its actuator fault and a dual closed-loop integral "
+        "sliding-mode controller that compensates it (Zhao, Li, Liu, Li, PLoS ONE 2015)."))
+    p.add_argument("--version", action="version", version=f"dftc {__version__}")
+    p.add_argument("--plugin", action="append", default=[], metavar="MODULE_OR_FILE",
+                   help="import a module (or a .py file) that registers components; repeatable")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    r = sub.add_parser("run", help="run one or more scenario files", description=(
+        "Run scenario TOML files. Writes DIR/<scenario name>/metrics.json, trace.npz and figures. "
+        "Several files run as one parallel batch; they must share the robot model, the networks and "
+        "the time grid (dt, duration, control_period, record_every, max_samples)."))
+    r.add_argument("scenario", nargs="+",
+                   help="scenario file (.toml), or the name of a shipped one (" + ", ".join(SHIPPED) + ")")
+    r.add_argument("--threads", type=int, default=None, help="cores for a batch (default: all)")
+    r.add_argument("--out", default="out", help="output folder (default: out)")
+    r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    r.add_argument("--no-detection", action="store_true",
+                   help="skip fault detection (by default each run with faults also runs its fault-free twin, "
+                        "which sets the detection thresholds; metrics.json then holds 'detection')")
+    rp = sub.add_parser("reproduce", help="run the paper's two configurations and write report.md", description=(
+        "Run the shipped scenarios paper_config_a and paper_config_b, their fault-free twins and a "
+        "step-halving check; write figures, metrics and DIR/report.md."))
+    rp.add_argument("--out", default="out", help="output folder (default: out)")
+    rp.add_argument("--docs", default=None, help="also write REPRODUCTION.md and figures/ into this folder")
+    rp.add_argument("--no-step-check", action="store_true", help="skip the dt-halving check")
+    c = sub.add_parser("configurations", help="the paper's parameters on every shipped arm (2-7 joints)",
+                       description=("Run every shipped chain scenario with the paper's controller parameters "
+                                    "unchanged and a fault on a middle joint; write DIR/CONFIGURATIONS.md."))
+    c.add_argument("--out", default="out/configurations", help="output folder (default: out/configurations)")
+    c.add_argument("--docs", default=None, help="also write CONFIGURATIONS.md and figures/ into this folder")
+    cp = sub.add_parser("compare", help="every controller, gain regime and observer level on one scenario",
+                        description=(
+        "Run the scenario's 21 variants (dftc and dftc_nocomp in the paper and practical gain regimes, "
+        "pid, computed_torque, smc; each at the observer levels local, torque_sensor, oracle), each with "
+        "its fault-free twin; write DIR/comparison.csv, comparison.json and comparison.png."))
+    cp.add_argument("scenario", help="scenario file (.toml), or the name of a shipped one (" + ", ".join(SHIPPED) + ")")
+    cp.add_argument("--out", default="out/compare", help="output folder (default: out/compare)")
+    cp.add_argument("--threads", type=int, default=None, help="cores (default: all)")
+    ev = sub.add_parser("evaluate", help="compare on the paper's and the library-fault scenarios; EVALUATION.md",
+                        description=(
+        "Run dftc compare on paper_config_a, paper_config_b and the shipped library-fault scenarios; "
+        "write DIR/<scenario>/ and DIR/EVALUATION.md."))
+    ev.add_argument("--out", default="out/evaluation", help="output folder (default: out/evaluation)")
+    ev.add_argument("--docs", default=None, help="also write EVALUATION.md and figures/evaluation/ into this folder")
+    ev.add_argument("--threads", type=int, default=None, help="cores (default: all)")
+    rb = sub.add_parser("robustness", help="every observer level and controller under the realistic preset; "
+                        "ROBUSTNESS.md", description=(
+        "Run the paper's and the library faults under the realistic preset (model mismatch, payload, "
+        "sensors, actuators, a 1 kHz bus) over many seeds, each judged against its own fault-free "
+        "calibration runs; false alarms per hour, the RBF networks on and off, noise and mismatch "
+        "sweeps; write DIR/robustness.json."))
+    rb.add_argument("--out", default="out/robustness", help="output folder (default: out/robustness)")
+    rb.add_argument("--docs", default=None, help="also write ROBUSTNESS.md and figures/ into this folder")
+    rb.add_argument("--threads", type=int, default=None, help="cores (default: all)")
+    rb.add_argument("--seeds", type=_seeds, default=20, help="seeds per variant (default: 20)")
+    cg = sub.add_parser("campaign", help="a fault campaign on Dask: FILE --out DIR (or: campaign replay DIR RUN)",
+                        description=(
+        "Run a campaign file (or a shipped campaign: " + ", ".join(_shipped_campaigns()) + "): every run of its "
+        "grid or random samples, in chunks on a Dask LocalCluster (or --scheduler), written to DIR as a "
+        "Parquet dataset (runs/, joints/, timing/) chunk by chunk, then DIR/summary.json, report.md and "
+        "figures/. Rerunning the same command after an interruption runs only what is missing. "
+        "`dftc campaign replay DIR RUN` re-runs one run and checks its row."))
+    cg.add_argument("campaign", help="campaign file (.toml) or a shipped campaign's name")
+    cg.add_argument("--out", required=True, help="the campaign's folder")
+    cg.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (tcp://host:8786); "
+                    "default: start a LocalCluster")
+    cg.add_argument("--workers", type=_positive, default=None,
+                    help="worker processes of the LocalCluster (default: one per core)")
+    cg.add_argument("--restart", action="store_true",
+                    help="discard the results of a different campaign in DIR and start over")
+    cg.add_argument("--keep-traces", type=_run_ids, default=frozenset(), metavar="IDS",
+                    help="keep trace.npz and metrics.json of these run ids (e.g. 0,5,10-20) in DIR/traces/")
+    cg.add_argument("--docs", default=None, help="also write CAMPAIGNS.md and figures/campaign/ into this folder")
+    cg.add_argument("--quiet", action="store_true", help="no progress bar (it is drawn only on a terminal)")
+    sc_ = sub.add_parser("schema", help="print the JSON Schema of scenario files (registered components included)",
+                         description="The JSON Schema (draft 2020-12) of a scenario file, from the same declarations "
+                                     "the scenario check uses; docs/scenario.schema.json is this output.")
+    sc_.add_argument("--out", default=None, help="write it to this file instead of stdout")
+    sub.add_parser("components", help="list the registered observers, controllers and faults with their parameters",
+                   description="Every component a scenario may name: its kind, its table and each parameter's "
+                               "default, range and doc.")
+    v = sub.add_parser("validate", help="check a scenario file and exit", description=(
+        "Parse and validate a scenario file; print its name and joint count, or the first problem."))
+    v.add_argument("scenario")
+    return p
+
+
+def _replay_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="dftc campaign replay", description=(
+        "Re-run one run of the campaign in DIR from its recorded axes and seed; write its trace, metrics.json "
+        "and figures into DIR/replay/<run name>/; compare its rows with the dataset's (exit 1 if they differ)."))
+    p.add_argument("dir", help="the campaign's folder (--out of dftc campaign)")
+    p.add_argument("run", type=_whole, help="the run id (column run_id)")
+    p.add_argument("--out", default=None, help="where to write the run (default: DIR/replay)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    return p
+
+
+def _shipped_campaigns() -> tuple:
+    from dftc.studies.campaign.spec import SHIPPED_CAMPAIGNS
+    return SHIPPED_CAMPAIGNS
+
+
+MAX_KEPT = 100_000
+
+
+def _whole(text: str) -> int:
+    if not text.isdigit() or len(text) > 18:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text!r}")
+    return int(text)
+
+
+def _positive(text: str) -> int:
+    if not text.isdigit() or len(text) > 4 or not 1 <= int(text) <= 4096:
+        raise argparse.ArgumentTypeError(f"must be a whole number in [1, 4096], got {text!r}")
+    return int(text)
+
+
+def _run_ids(text: str) -> frozenset:
+    """``0,5,10-20``: run ids and inclusive ranges, at most MAX_KEPT in all."""
+    out: set = set()
+    for part in text.split(","):
+        lo, _, hi = part.strip().partition("-")
+        if not lo.isdigit() or (hi and not hi.isdigit()) or len(lo) > 9 or len(hi) > 9:
+            raise argparse.ArgumentTypeError(f"expected run ids and ranges such as 0,5,10-20, got {text!r}")
+        a, b = int(lo), int(hi) if hi else int(lo)
+        if b < a or len(out) + b - a + 1 > MAX_KEPT:
+            raise argparse.ArgumentTypeError(f"expected increasing ranges, at most {MAX_KEPT} runs, got {text!r}")
+        out.update(range(a, b + 1))
+    return frozenset(out)
+
+
+def _seeds(text: str) -> int:
+    import argparse
+    from dftc.studies.robustness import MAX_SEEDS
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if not 1 <= value <= MAX_SEEDS:
+        raise argparse.ArgumentTypeError(f"must be a whole number in [1, {MAX_SEEDS}], got {text!r}")
+    return value
