@@ -60,20 +60,33 @@ def dispatch_source(lay: Layout, faults) -> tuple[str, dict]:
         names[key] = getattr(c, which)
         return key
 
-    lines = [f"def observe(code, {_SIG[1:]}:"]
+    # each observer runs where it is selected and where another selected one runs it beside itself;
+    # each is written out once (an observer runs beside only ones registered before it)
+    runs = {c.name: [i] for i, c in enumerate(obs)}
     for i, c in enumerate(obs):
-        lines.append(f"    {'if' if i == 0 else 'elif'} code == {i}:")
         for other in c.beside:
-            o = by_name[other]
-            lines.append(f"        {fn(o, 'step')}({_slices(lay, o)}, s, m, b, Ts)")
-        lines.append(f"        return {fn(c, 'step')}({_slices(lay, c)}, s, m, b, Ts)")
-    lines.append("    return np.nan")
+            runs[other].append(i)
+
+    def when(c):
+        return " or ".join(f"code == {i}" for i in sorted(runs[c.name]))
+
+    lines = [f"def observe(code, {_SIG[1:]}:", "    out = np.nan"]
+    for i, c in enumerate(obs):
+        lines.append(f"    if {when(c)}:")
+        if runs[c.name] == [i]:
+            lines.append(f"        out = {fn(c, 'step')}({_slices(lay, c)}, s, m, b, Ts)")
+            continue
+        lines.append(f"        v = {fn(c, 'step')}({_slices(lay, c)}, s, m, b, Ts)")
+        lines.append(f"        if code == {i}:")
+        lines.append("            out = v")
+    lines.append("    return out")
     lines.append("")
     lines.append("def observe_update(code, p, x, s, m, b, u, kf, kg, kpo, kpc, Ts):")
-    for i, c in enumerate(obs):
-        calls = [o for o in (*(by_name[b] for b in c.beside), c) if o.update is not None]
-        lines.append(f"    {'if' if i == 0 else 'elif'} code == {i}:")
-        lines += [f"        {fn(o, 'update')}({_slices(lay, o)}, s, m, b, u, Ts)" for o in calls] or ["        pass"]
+    lines.append("    out = 0")
+    for c in obs:
+        if c.update is not None:
+            lines.append(f"    if {when(c)}:")
+            lines.append(f"        {fn(c, 'update')}({_slices(lay, c)}, s, m, b, u, Ts)")
     lines.append("")
     lines.append(f"def control(code, {_SIG[1:]}:")
     for i, c in enumerate(ctrl):
@@ -121,7 +134,8 @@ def loops() -> Loops:
     space = dict(names)
     exec(compile(src, f"<dftc dispatch {key}>", "exec"), space)   # our own generated text, no input
     inline = {"inline": "always"}
-    d = {n: njit(**inline)(space[n]) for n in ("observe", "observe_update", "control", "fault_torque")}
+    d = {n: njit(**inline)(space[n]) for n in ("observe", "observe_update", "control")}
+    d["fault_torque"] = njit(space["fault_torque"])     # called from every RK4 stage: compiled once
     add = _recompile(faults_mod.add_fault_torques, {"fault_torque": d["fault_torque"]}, None)
     deriv = _recompile(loop._derivative, {"add_fault_torques": add}, None)
     sensed = _recompile(loop.sensed_torques, {"_derivative": deriv}, key)
