@@ -130,7 +130,8 @@ def references() -> dict:
 
 _UNCOMPILED = f"""
 import json, sys
-from dftc import scenario, sim
+from dftc.engine import sim
+from dftc.io import scenario
 raw = scenario.shipped("paper_config_a").to_dict()
 raw["faults"][0]["onset"] = {FAULT_AT}
 raw["simulation"]["duration"] = {SHORT}
@@ -301,7 +302,8 @@ def realism(repeat: int = 9) -> dict:
 
 _MEMORY = """
 import json, sys
-from dftc import scenario, sim
+from dftc.engine import sim
+from dftc.io import scenario
 from dftc.analysis.metrics import run_metrics
 raw = scenario.shipped("paper_config_a").to_dict()
 raw["simulation"].pop("record_every", None)      # default recording (bounded)
@@ -337,7 +339,7 @@ def scaling() -> dict:
 def compile_times() -> dict:
     with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
         env = dict(os.environ, DFTC_CACHE_DIR=cache)
-        code = ("from dftc import scenario, sim; "
+        code = ("from dftc.io import scenario; from dftc.engine import sim; "
                 "sim.simulate(scenario.shipped('paper_config_a').replace({'simulation.duration': 0.01, 'faults': []}))")
         times = []
         for _ in range(2):

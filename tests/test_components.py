@@ -309,3 +309,17 @@ def test_an_installed_package_registers_through_its_entry_point(tmp_path):
     r = subprocess.run([sys.executable, "-m", "dftc", "components"], capture_output=True, text=True, env=env)
     assert r.returncode == 0 and "fault dead_zone: no torque for |u| <= width" in r.stdout
     assert "(registered)" in r.stdout.split("fault dead_zone")[1].splitlines()[0]
+
+
+def test_a_broken_plugin_is_one_line_and_exit_2(tmp_path):
+    bad = tmp_path / "broken.py"
+    bad.write_text("import dftc\nraise RuntimeError('no motor table')\n")
+    dup = tmp_path / "dup.py"
+    dup.write_text("import dftc\nfrom dftc.components import registry\n"
+                   "COMPONENTS = [dftc.Component(name='pid', kind='controller', doc='x', "
+                   "step=registry.get('controller', 'smc').step)]\n")
+    for plugin, needle in ((bad, "RuntimeError: no motor table"), (dup, "controller 'pid' is registered already"),
+                           ("no_such_module_here", "cannot import no_such_module_here")):
+        r = subprocess.run([sys.executable, "-m", "dftc", "--plugin", str(plugin), "components"], capture_output=True,
+                           text=True)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and needle in r.stderr, r.stderr

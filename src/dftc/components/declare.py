@@ -30,6 +30,12 @@ ACTS_ON = ("command", "added")                        # a fault replaces the com
 _NAME = re.compile(r"[a-z][a-z0-9_]{0,39}")
 
 
+def _compiled(fn) -> bool:
+    """A numba function (or, with NUMBA_DISABLE_JIT, the plain function numba then hands back)."""
+    from numba.core import config
+    return hasattr(fn, "py_func") or (bool(config.DISABLE_JIT) and callable(fn))
+
+
 class DeclarationError(ValueError):
     """A component declaration is inconsistent (raised when it is registered)."""
 
@@ -175,9 +181,9 @@ class Component:
             raise DeclarationError(f"{what}: a name is lower-case letters, digits and '_', at most 40")
         if self.kind not in KINDS:
             raise DeclarationError(f"{what}: kind is one of {', '.join(KINDS)}")
-        if not hasattr(self.step, "py_func"):
+        if not _compiled(self.step):
             raise DeclarationError(f"{what}: step must be a numba @njit function (it runs inside the compiled loop)")
-        if self.update is not None and (self.kind != "observer" or not hasattr(self.update, "py_func")):
+        if self.update is not None and (self.kind != "observer" or not _compiled(self.update)):
             raise DeclarationError(f"{what}: only an observer has an update, a numba @njit function")
         names = [p.name for p in self.params]
         if len(set(names)) != len(names):

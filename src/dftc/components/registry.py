@@ -33,6 +33,7 @@ BUILTIN = (dsmo.COMPONENT, torque_sensor.COMPONENT, centralized.ORACLE,
 _registry: dict[str, dict[str, Component]] = {k: {} for k in KINDS}
 _plugins: list[str] = []            # plugin modules loaded in this process, in order (campaign workers replay them)
 _loose: dict = {}                   # components registered from Python, not by a plugin
+_loading = False                    # a plugin is being imported
 _entry_points_loaded = False
 
 
@@ -74,7 +75,8 @@ def register(*components: Component, replace: bool = False) -> None:
     """
     for c in components:
         _add(c, replace)
-        _loose[c.kind, c.name] = c
+        if not _loading:               # a plugin's own registrations travel as the plugin
+            _loose[c.kind, c.name] = c
 
 
 def unregister(kind: str, name: str) -> None:
@@ -129,8 +131,21 @@ def load_plugin(ref: str) -> None:
     DeclarationError
         The file or module cannot be found, or a declaration is refused.
     """
+    global _loading
     if ref in _plugins:
         return
+    _loading = True
+    try:
+        module = _import_plugin(ref)
+    finally:
+        _loading = False
+    for c in getattr(module, "COMPONENTS", ()):
+        if _registry[c.kind].get(c.name) is not c:
+            _add(c)
+    _plugins.append(ref)
+
+
+def _import_plugin(ref: str):
     if ref.endswith(".py"):
         path = Path(ref).resolve()
         if not path.is_file():
@@ -142,16 +157,22 @@ def load_plugin(ref: str) -> None:
             spec = importlib.util.spec_from_file_location(name, path)
             module = importlib.util.module_from_spec(spec)
             sys.modules[name] = module
-            spec.loader.exec_module(module)
+            try:
+                spec.loader.exec_module(module)
+            except DeclarationError:
+                del sys.modules[name]
+                raise
+            except Exception as e:            # the plugin's own error, in one line
+                del sys.modules[name]
+                raise DeclarationError(f"--plugin {ref}: {type(e).__name__}: {e}") from None
     else:
         try:
             module = importlib.import_module(ref)
-        except ImportError as e:
-            raise DeclarationError(f"--plugin: cannot import {ref}: {e}") from None
-    for c in getattr(module, "COMPONENTS", ()):
-        if _registry[c.kind].get(c.name) is not c:
-            _add(c)
-    _plugins.append(ref)
+        except DeclarationError:
+            raise
+        except Exception as e:
+            raise DeclarationError(f"--plugin: cannot import {ref}: {type(e).__name__}: {e}") from None
+    return module
 
 
 def plugins() -> tuple[str, ...]:

@@ -53,7 +53,6 @@ def dispatch_source(lay: Layout, faults) -> tuple[str, dict]:
     names = {"np": np}
     obs = [c for c in lay.components if c.kind == "observer"]
     ctrl = [c for c in lay.components if c.kind == "controller"]
-    by_name = {c.name: c for c in obs}
 
     def fn(c, which):
         key = f"{c.kind}_{c.name}_{which}"
@@ -104,14 +103,17 @@ def dispatch_source(lay: Layout, faults) -> tuple[str, dict]:
 
 def _recompile(dispatcher, replace: dict, tag: str | None):
     """A copy of a numba function whose globals named in ``replace`` are swapped; cached under
-    ``<qualname>_<tag>`` when ``tag`` is given (else not cached: it is inlined into one that is)."""
-    py = dispatcher.py_func
+    ``<qualname>_<tag>`` when ``tag`` is given (else not cached: it is inlined into one that is).
+    With NUMBA_DISABLE_JIT the copy is the plain Python function."""
+    py = getattr(dispatcher, "py_func", dispatcher)
     g = dict(py.__globals__)
     g.update(replace)
     f = types.FunctionType(py.__code__, g, py.__name__, py.__defaults__, py.__closure__)
     f.__qualname__ = py.__qualname__ + (f"_{tag}" if tag else "")
     f.__module__ = py.__module__
     f.__doc__ = py.__doc__
+    if not hasattr(dispatcher, "targetoptions"):
+        return f
     options = {k: v for k, v in dispatcher.targetoptions.items() if k not in ("nopython", "boundscheck")}
     options["cache"] = tag is not None
     return njit(**options)(f)

@@ -97,8 +97,13 @@ def build_plant(model: str, friction: np.ndarray) -> Plant:
 
 def forward(cf_params, chain, q, dq, net, ddq, work):
     """ddq = M^-1 net: the closed form where ``chain`` is None, else the chain's articulated-body
-    algorithm. Chosen when compiling, by the type of ``chain`` (so a chain held in a record works
-    as well as one passed as an argument)."""
+    algorithm. Compiled, the choice is made by the type of ``chain`` (so a chain held in a record
+    works as well as one passed as an argument); this body serves the uncompiled engine."""
+    if chain is None:
+        two_link_forward_dynamics(cf_params, q, dq, net, ddq)
+    else:
+        forward_dynamics(chain[0], chain[1], chain[2], chain[3], chain[4], chain[5], chain[6], chain[7],
+                         q, dq, net, ddq, work)
 
 
 @overload(forward, inline="always")
