@@ -16,7 +16,7 @@ from dftc.io import scenario
 from dftc.engine import sim
 from dftc.engine.generate import specialize
 from dftc.engine.inputs import JointInputs
-from dftc.engine.joint import joint_step  # noqa: F401  (what _replay calls)
+from dftc.engine.joint import bases_of, joint_step  # noqa: F401  (what _replay calls)
 from dftc.engine.joint_module import JointModule
 from dftc.engine.trajectory import reference
 
@@ -24,9 +24,10 @@ from dftc.engine.trajectory import reference
 @njit(cache=True)
 def _replay(p, x, q, dq, qd, dqd, ddqd, networks, scratch, Ts, u):
     u_then = 0.0           # the command held while each sample was measured (no sensor delay)
+    bases = bases_of(networks, scratch)
     for k in range(q.shape[0]):
         u[k] = joint_step(p, x, JointInputs(q[k], dq[k], qd[k], dqd[k], ddqd[k], 0.0, 0.0, 0.0, u_then, np.nan),
-                          networks, scratch, Ts)
+                          networks, bases, Ts)
         u_then = u[k]
 
 

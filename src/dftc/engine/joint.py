@@ -32,36 +32,45 @@ observe_update = control = observe
 
 
 @njit(cache=True, inline="always")
-def joint_step(p, x, inputs, networks, scratch, Ts):
+def bases_of(networks, scratch):
+    """The module's RBF bases (Bases): work rows of ``scratch`` that each sample fills, and the
+    p networks' centres and widths. Made once per run: the rows are the same memory every sample."""
+    fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis = networks
+    kf = fq.shape[0] * fdq.shape[0]
+    kg = cg.shape[0]
+    kpo = cpo.shape[0]
+    kpc = cpc.shape[0]
+    return Bases(scratch[0:kf], scratch[kf:kf + kg], scratch[kf + kg:kf + kg + kpo], cpo, bpo,
+                 scratch[kf + kg + kpo:kf + kg + kpo + kpc], cpc, bpc)
+
+
+@njit(cache=True, inline="always")
+def joint_step(p, x, inputs, networks, b, Ts):
     """One sample of joint i: fault estimate -> torque, limited to the module's torque limit ->
     observer update (the observer sees the torque actually commanded).
 
-    ``p`` and ``x`` are joint i's parameter and state rows (engine/layout.py); ``scratch`` is a
-    work row; ``networks`` is Networks.arrays(); ``inputs`` (engine/inputs.py JointInputs) the
-    joint's own signals: ``tau_s`` is the sensed output torque, ``fa_given`` / ``u_given`` what
-    the centralized unit hands an oracle observer / a computed-torque controller. A module whose sensors lag by d samples pairs each measurement
-    with its own command of then: ``u_then`` is the command held while this sample's measurement
-    was taken (d = 0: the last one), ``u_next`` the one the next measurement will answer (NaN for
-    d = 0: the command issued now). Returns the torque command u_i to hold until the next sample.
+    ``p`` and ``x`` are joint i's parameter and state rows (engine/layout.py); ``networks`` is
+    Networks.arrays() and ``b`` its bases (``bases_of``); ``inputs`` (engine/inputs.py
+    JointInputs) the joint's own signals: ``tau_s`` is the sensed output torque, ``fa_given`` /
+    ``u_given`` what the centralized unit hands an oracle observer / a computed-torque controller.
+    A module whose sensors lag by d samples pairs each measurement with its own command of then:
+    ``u_then`` is the command held while this sample's measurement was taken (d = 0: the last
+    one), ``u_next`` the one the next measurement will answer (NaN for d = 0: the command issued
+    now). Returns the torque command u_i to hold until the next sample.
     """
     q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given, u_then, u_next = inputs
     fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis = networks
     fa_last = x[L.FA_HAT]
     x[L.U] = u_then
-    kf = fq.shape[0] * fdq.shape[0]
-    kg = cg.shape[0]
-    kpo = cpo.shape[0]
-    kpc = cpc.shape[0]
-    sig_f = scratch[0:kf]
-    sig_g = scratch[kf:kf + kg]
-    sig_po = scratch[kf + kg:kf + kg + kpo]
-    sig_pc = scratch[kf + kg + kpo:kf + kg + kpo + kpc]
-    rbf_eval_grid2(fq, fdq, bf, q, dq, sig_f, sig_g, g_on_f_axis)
+    kf = b.sig_f.shape[0]
+    kg = b.sig_g.shape[0]
+    kpo = b.sig_po.shape[0]
+    kpc = b.sig_pc.shape[0]
+    rbf_eval_grid2(fq, fdq, bf, q, dq, b.sig_f, b.sig_g, g_on_f_axis)
     if not g_on_f_axis:
-        rbf_eval(cg, bg, q, 0.0, sig_g)
+        rbf_eval(cg, bg, q, 0.0, b.sig_g)
     m = p[L.MODEL_START:L.MODEL_END]
     f_nom = f_nominal(m, q, dq)
-    b = Bases(sig_f, sig_g, sig_po, cpo, bpo, sig_pc, cpc, bpc)
     s = JointSignals(q, dq, qd, dqd, ddqd, tau_s, fa_given, u_then, fa_last, np.nan, f_nom)
     obs = int(p[L.OBS_LEVEL])
     fa_hat = observe(obs, p, x, s, m, b, kf, kg, kpo, kpc, Ts)

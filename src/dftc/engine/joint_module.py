@@ -7,6 +7,7 @@ from dftc.components import registry
 from dftc.engine import layout as L
 from dftc.engine.generate import loops
 from dftc.engine.inputs import JointInputs
+from dftc.engine.joint import bases_of
 from dftc.engine.networks import Networks
 
 
@@ -38,6 +39,7 @@ class JointModule:
         self._loops = loops()
         self.state = np.zeros(networks.state_width)
         self._scratch = np.zeros(networks.scratch_width)
+        self._bases = bases_of(self._arrays, self._scratch)
         obs = registry.components("observer")[int(self.params[L.OBS_LEVEL])]
         ctrl = registry.components("controller")[int(self.params[L.CTRL_KIND])]
         needs = (obs.needs_torque_sensor, obs.centre == "fault", ctrl.centre == "torque")
@@ -62,7 +64,7 @@ class JointModule:
                              + " at every step")
         inputs = JointInputs(float(q), float(dq), float(qd), float(dqd), float(ddqd), float(tau_s or 0.0),
                              float(fa_given or 0.0), float(u_given or 0.0), float(self.state[L.U]), np.nan)
-        return self._loops.joint_step(self.params, self.state, inputs, self._arrays, self._scratch, self.Ts)
+        return self._loops.joint_step(self.params, self.state, inputs, self._arrays, self._bases, self.Ts)
 
     @property
     def fault_estimate(self) -> float:

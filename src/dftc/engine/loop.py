@@ -25,7 +25,7 @@ from numba import njit
 from dftc.engine import layout as L
 from dftc.components.faults import add_fault_torques
 from dftc.engine.inputs import JointInputs
-from dftc.engine.joint import joint_step
+from dftc.engine.joint import bases_of, joint_step
 from ..robot.plant import accelerations
 from dftc.engine.trajectory import reference
 from . import central
@@ -93,6 +93,7 @@ def run_loop(arm, model, faults, traj, modules, grid, record):
     n = q0.shape[0]
     Ts = dt * ctrl_every
     scratch = np.zeros(fq.shape[0] * fdq.shape[0] + cg.shape[0] + cpo.shape[0] + cpc.shape[0])
+    bases = bases_of(networks, scratch)       # the modules' RBF work rows, one set shared in turn
     q = q0.copy()
     dq = dq0.copy()
     u = np.zeros(n)
@@ -172,7 +173,7 @@ def run_loop(arm, model, faults, traj, modules, grid, record):
             for i in range(n):                     # each joint module, on its own signals
                 u[i] = joint_step(jp[i], js[i], JointInputs(qm[i], dqm[i], qd_now[i], dqd_now[i], ddqd_now[i],
                                                             taum[i], f_oracle[i], u_ct[i], u_then[i], u_next[i]),
-                                  networks, scratch, Ts)
+                                  networks, bases, Ts)
             for i in range(n):                     # what the modules issued must be numbers
                 if not abs(u[i]) <= _FINITE_MAX:
                     _stopped(js, q, dq, qd_now, u, held, tau, False, t, rec_t, rec, n_rec)
