@@ -191,3 +191,21 @@ def test_bandwidth_limit_applies_only_to_the_levels_that_use_it():
     raw["observer"]["level"] = "torque_sensor"
     with pytest.raises(ScenarioError, match="observer.bandwidth: must be at most 1 / control_period = 200"):
         from_dict(raw)
+
+
+def test_the_dsmo_runs_beside_the_estimating_observer():
+    """At the torque-sensor and oracle levels the DSMO still runs (its estimate unused), so its
+    recorded states follow the joint as closely as at level local. Measured, paper gains, 1 s:
+    max |x1_hat - q| 1.1e-3 and 1.3e-3 rad, max |x2_hat - dq| 0.12 and 2.4 rad/s, at every level."""
+    err = {}
+    for level in ("local", "torque_sensor", "oracle"):
+        sc = shipped("paper_config_a").replace({"observer.level": level, "simulation.duration": 1.0, "faults": [],
+                                                "simulation.record_every": 1})
+        tr = simulate(sc)
+        s, late = tr.signals, tr.t > 0.1
+        err[level] = (np.max(np.abs(s["x1_hat"][late] - s["q_sensed"][late]), axis=0),
+                      np.max(np.abs(s["x2_hat"][late] - s["dq_sensed"][late]), axis=0))
+    for level in ("torque_sensor", "oracle"):
+        for k in range(2):
+            assert np.all(err[level][k] < 1.5 * err["local"][k]), (level, k, err[level][k], err["local"][k])
+    assert np.all(err["local"][0] < 5e-3)
