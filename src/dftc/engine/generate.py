@@ -36,6 +36,7 @@ class Loops:
     run_loop: object
     run_batch: object
     joint_step: object
+    joint_step_scalars: object
     sensed_torques: object
     add_fault_torques: object
     source: str
@@ -144,9 +145,10 @@ def loops() -> Loops:
     step = _recompile(joint.joint_step, {"observe": d["observe"], "observe_update": d["observe_update"],
                                           "control": d["control"], "Bases": Bases, "JointSignals": JointSignals},
                       key)
+    scalars = _recompile(joint.joint_step_scalars, {"joint_step": step}, key)
     run = _recompile(loop.run_loop, {"joint_step": step, "_derivative": deriv, "sensed_torques": sensed}, key)
     batch = _recompile(batch_loop.run_batch, {"run_loop": run}, key)
-    made = Loops(key, lay, run, batch, step, sensed, add, src)
+    made = Loops(key, lay, run, batch, step, scalars, sensed, add, src)
     _made[key] = made
     return made
 

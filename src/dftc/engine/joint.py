@@ -20,6 +20,7 @@ from dftc.components.local_model import U_MAX, f_nominal
 from dftc.components.rbf import rbf_eval, rbf_eval_grid2
 from dftc.components.signals import Bases, JointSignals
 from dftc.engine import layout as L
+from dftc.engine.inputs import JointInputs
 
 
 @njit(cache=True)
@@ -82,3 +83,11 @@ def joint_step(p, x, inputs, networks, b, Ts):
     x[L.U] = u
     x[L.FA_HAT] = fa_hat
     return u
+
+
+@njit(cache=True)
+def joint_step_scalars(p, x, q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given, u_then, networks, b, Ts):
+    """``joint_step`` with the joint's signals as numbers (no sensor lag): what JointModule.step
+    calls from Python, where building the JointInputs record would cost more than the step."""
+    return joint_step(p, x, JointInputs(q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given, u_then, np.nan), networks,
+                      b, Ts)

@@ -6,7 +6,6 @@ import numpy as np
 from dftc.components import registry
 from dftc.engine import layout as L
 from dftc.engine.generate import loops
-from dftc.engine.inputs import JointInputs
 from dftc.engine.joint import bases_of
 from dftc.engine.networks import Networks
 
@@ -62,9 +61,10 @@ class JointModule:
             raise ValueError("JointModule.step: this module's observer level or controller needs "
                              + ", ".join(w for w, need in zip(("tau_s", "fa_given", "u_given"), self._needs) if need)
                              + " at every step")
-        inputs = JointInputs(float(q), float(dq), float(qd), float(dqd), float(ddqd), float(tau_s or 0.0),
-                             float(fa_given or 0.0), float(u_given or 0.0), float(self.state[L.U]), np.nan)
-        return self._loops.joint_step(self.params, self.state, inputs, self._arrays, self._bases, self.Ts)
+        return self._loops.joint_step_scalars(self.params, self.state, float(q), float(dq), float(qd), float(dqd),
+                                              float(ddqd), float(tau_s or 0.0), float(fa_given or 0.0),
+                                              float(u_given or 0.0), float(self.state[L.U]), self._arrays,
+                                              self._bases, self.Ts)
 
     @property
     def fault_estimate(self) -> float:
