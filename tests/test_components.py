@@ -71,6 +71,7 @@ def _cli(*args, **kw):
     (dict(states=("v", "v")), "states are distinct names"),
     (dict(weights=("h",)), "weights are distinct networks of f, g, p_observer, p_controller"),
     (dict(initial={"w": 1.0}), "initial maps its states"),
+    (dict(records={"x1hat": "v"}), "records maps recorded signals"),
     (dict(centre="torque"), "only the built-in oracle and computed torque use the centralized unit"),
     (dict(beside=("local",)), "only an observer runs others beside it"),
     (dict(table="controller"), "own table components.<name>"),
@@ -206,7 +207,7 @@ def test_a_bad_parameter_is_refused_in_one_line(plugins):
         _scenario(**{"components.super_twisting.alpha": 1e9})
     with pytest.raises(dftc.ScenarioError, match="components.super_twisting.gamma: unknown key"):
         _scenario(**{"components.super_twisting.gamma": 1.0})
-    with pytest.raises(dftc.ScenarioError, match="faults.0..width: required field is missing|width: required"):
+    with pytest.raises(dftc.ScenarioError, match=r"^faults\[0\]\.width: required field is missing$"):
         _scenario(faults=[{"joint": 1, "onset": 0.5, "kind": "dead_zone"}])
 
 

@@ -26,7 +26,8 @@ from typing import Any, Callable
 KINDS = ("observer", "controller", "fault")
 NETWORKS = ("f", "g", "p_observer", "p_controller")   # the module's RBF networks (scenario [networks])
 CENTRE = (None, "fault", "torque")                    # what the centralized unit hands a module
-ACTS_ON = ("command", "added")                        # a fault replaces the command's torque, or adds to it
+ACTS_ON = ("command", "added")
+RECORDED = ("x1_hat", "x2_hat", "delta_hat", "g_hat", "e2", "s_p", "s_v")   # states a run records, if declared                        # a fault replaces the command's torque, or adds to it
 _NAME = re.compile(r"[a-z][a-z0-9_]{0,39}")
 
 
@@ -203,8 +204,8 @@ class Component:
         for k, v in self.initial.items():
             if k not in self.states or not (v in ("q", "dq") or isinstance(v, float)):
                 raise DeclarationError(f"{what}: initial maps its states to a float, 'q' or 'dq'")
-        if any(s not in self.states for s in self.records.values()):
-            raise DeclarationError(f"{what}: records maps recorded signals to its own states")
+        if any(s not in self.states for s in self.records.values()) or not set(self.records) <= set(RECORDED):
+            raise DeclarationError(f"{what}: records maps recorded signals ({', '.join(RECORDED)}) to its own states")
         if self.centre not in CENTRE or (self.centre and not self.builtin):
             raise DeclarationError(f"{what}: only the built-in oracle and computed torque use the centralized unit")
         if self.acts_on not in ACTS_ON:

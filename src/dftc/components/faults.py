@@ -20,9 +20,6 @@ from dftc.components.expr import OP_DQ, OP_Q, OP_T, OP_TAU, evaluate_program, pa
 VARIABLE_OPS = np.array([OP_Q, OP_DQ, OP_T, OP_TAU])
 
 
-EXPRESSION = 0          # the kind code of an expression fault (registry.code("fault", "expression"))
-
-
 def parameters(kind: str) -> tuple[str, ...]:
     """The numeric parameters of a fault kind, in the order of its row."""
     return tuple(p.name for p in registry.get("fault", kind).params if p.type != "expression")
@@ -68,9 +65,10 @@ class FaultTable:
         nf = self.joint.shape[0]
         is_const = np.zeros(nf, dtype=np.int64)
         value = np.zeros(nf)
+        expression = registry.code("fault", "expression")
         for k in range(nf):
             ops = self.code[self.code_offsets[k]:self.code_offsets[k + 1]:2]
-            if self.kind[k] == EXPRESSION and not np.isin(ops, VARIABLE_OPS).any():
+            if self.kind[k] == expression and not np.isin(ops, VARIABLE_OPS).any():
                 is_const[k] = 1
                 value[k] = evaluate_program(self.code, self.consts, self.code_offsets[k], self.code_offsets[k + 1],
                                             self.const_offsets[k], 0.0, 0.0, 0.0, 0.0)

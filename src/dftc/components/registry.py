@@ -230,7 +230,18 @@ def _source_of(fn) -> bytes:
 def key() -> str:
     """A hash of what the compiled loop depends on in the registry: every user component's
     declaration and the source of the files that define its steps (the built-ins are covered by
-    the engine's cache folder, dftc/_cache.py)."""
+    the engine's cache folder, dftc/_cache.py). Computed once per registered set."""
+    load_environment()
+    state = tuple((k, tuple(v.items())) for k, v in _registry.items())   # the objects: held, compared by identity
+    if state not in _keys:
+        _keys[state] = _key()
+    return _keys[state]
+
+
+_keys: dict = {}
+
+
+def _key() -> str:
     h = hashlib.sha256()
     for c in components():
         h.update(f"{c.kind}:{c.name}:{c.columns}:{c.states}:{c.weights}:{c.beside}:{c.acts_on}:"

@@ -21,7 +21,6 @@ import numpy as np
 from numba import njit
 
 from dftc.components import registry
-from dftc.components.signals import Bases, JointSignals
 from dftc.engine.layout import Layout
 
 _SIG = "(p, x, s, m, b, kf, kg, kpo, kpc, Ts)"
@@ -82,11 +81,12 @@ def dispatch_source(lay: Layout, faults) -> tuple[str, dict]:
     lines.append("    return out")
     lines.append("")
     lines.append("def observe_update(code, p, x, s, m, b, u, kf, kg, kpo, kpc, Ts):")
-    lines.append("    out = 0")
-    for c in obs:
-        if c.update is not None:
-            lines.append(f"    if {when(c)}:")
-            lines.append(f"        {fn(c, 'update')}({_slices(lay, c)}, s, m, b, u, Ts)")
+    updates = [c for c in obs if c.update is not None]
+    for c in updates:
+        lines.append(f"    if {when(c)}:")
+        lines.append(f"        {fn(c, 'update')}({_slices(lay, c)}, s, m, b, u, Ts)")
+    if not updates:
+        lines.append("    pass")
     lines.append("")
     lines.append(f"def control(code, {_SIG[1:]}:")
     for i, c in enumerate(ctrl):
@@ -143,8 +143,7 @@ def loops() -> Loops:
     deriv = _recompile(loop._derivative, {"add_fault_torques": add}, None)
     sensed = _recompile(loop.sensed_torques, {"_derivative": deriv}, key)
     step = _recompile(joint.joint_step, {"observe": d["observe"], "observe_update": d["observe_update"],
-                                          "control": d["control"], "Bases": Bases, "JointSignals": JointSignals},
-                      key)
+                                          "control": d["control"]}, key)
     scalars = _recompile(joint.joint_step_scalars, {"joint_step": step}, key)
     run = _recompile(loop.run_loop, {"joint_step": step, "_derivative": deriv, "sensed_torques": sensed}, key)
     batch = _recompile(batch_loop.run_batch, {"run_loop": run}, key)

@@ -18,9 +18,8 @@ from dataclasses import dataclass
 from numba import njit
 
 from dftc.components import dsmo, dual_loop, local_model, pid, smc, torque_sensor
-from dftc.components.declare import Component
+from dftc.components.declare import RECORDED, Component
 
-RECORDED = ("x1_hat", "x2_hat", "delta_hat", "g_hat", "e2", "s_p", "s_v")   # states a run records
 OBS_LEVEL = 0      # the module's observer: its code among the registered observers
 CTRL_KIND = 1      # the module's controller
 REC = 2            # the state columns of RECORDED, as floats (a column of zeros where none)

@@ -36,11 +36,12 @@ def spec_of(params) -> dict:
             for p in params}
 
 
-def _merge(spec: dict, params, where: str) -> None:
+def _merge(spec: dict, declared: dict, params, where: str) -> None:
+    """Add parameters to a shared table; two components may share a key only with one declaration."""
     for p in params:
-        if p.name in spec and getattr(spec[p.name], "_param", p) != p:
+        if declared.setdefault(p.name, p) != p:
             raise registry.DeclarationError(f"{where}.{p.name}: declared twice, differently")
-        spec[p.name] = (check_of(p), list(p.default) if p.type == "vector" else p.default)
+    spec.update(spec_of(params))
 
 
 def _ordered(spec: dict, order: tuple) -> dict:
@@ -56,11 +57,12 @@ def specs() -> dict:
     obs, ctrl = registry.components("observer"), registry.components("controller")
     observer = {"level": (choice(*(c.name for c in obs)), "local")}
     controller = {"kind": (choice(*(c.name for c in ctrl)), "dftc"), "regime": (choice(*REGIMES), "paper")}
-    _merge(controller, USE, "controller")
+    declared = {"observer": {}, "controller": {}}
+    _merge(controller, declared["controller"], USE, "controller")
     baselines, components = {}, {}
     for c in obs + ctrl:
         if c.table in ("observer", "controller"):
-            _merge(observer if c.table == "observer" else controller, c.params, c.table)
+            _merge(observer if c.table == "observer" else controller, declared[c.table], c.params, c.table)
         elif c.table.startswith("baselines."):
             s = spec_of(c.params)
             baselines[c.table.split(".", 1)[1]] = (sub(s), defaults(s))
