@@ -20,9 +20,11 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	touch $@ $(VENV)/.installed
 
 reproduce: $(VENV)/.installed
+	$(BIN)/dftc precompile --if-missing
 	$(BIN)/dftc reproduce --out $(OUT)
 
 test: $(VENV)/.installed-test
+	$(BIN)/dftc precompile --if-missing
 	$(BIN)/python -m pytest
 
 # the property-based fuzz tests (tests/test_fuzz_*.py) with thousands of random examples each;

@@ -56,7 +56,7 @@ def simulate(scenario: Scenario | str | Path | dict):
 
 
 def simulate_many(scenarios, threads: int | None = None) -> list:
-    """Run scenarios of one arm in one compiled call, in parallel over ``threads`` cores.
+    """Run scenarios of one arm side by side on ``threads`` threads (one compiled loop per run).
 
     Parameters
     ----------

@@ -211,6 +211,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "components":
             print(_components())
             return 0
+        if args.command == "precompile":
+            from dftc.cli_precompile import precompile
+            precompile(args.if_missing)
+            return 0
         if args.command == "validate":
             sc = _load(args.scenario)
             print(f"{sc.name}: valid ({sc.n_joints} joints, {len(sc.faults)} faults)")

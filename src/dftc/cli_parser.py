@@ -101,6 +101,10 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("components", help="list the registered observers, controllers and faults with their parameters",
                    description="Every component a scenario may name: its kind, its table and each parameter's "
                                "default, range and doc.")
+    pc = sub.add_parser("precompile", help="compile the engine into the installed cache (make does, after installing)",
+                        description="Compile the built-in components' loop for both kinds of arm (closed form, "
+                                    "serial chains), so that a first run loads it instead of compiling (once).")
+    pc.add_argument("--if-missing", action="store_true", help="nothing to do if these sources are compiled already")
     v = sub.add_parser("validate", help="check a scenario file and exit", description=(
         "Parse and validate a scenario file; print its name and joint count, or the first problem."))
     v.add_argument("scenario")

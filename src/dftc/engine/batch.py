@@ -1,4 +1,4 @@
-"""Campaigns: many scenarios of one arm in one compiled call, parallel over the cores.
+"""Campaigns: many scenarios of one arm, side by side on the cores.
 
 ``simulate_many(scenarios)`` runs scenarios that share the robot model, the RBF layouts and
 the time grid (dt, duration, control period, recording), and may differ in everything else:
@@ -8,13 +8,13 @@ bit-identical to ``sim.simulate`` of the same scenario.
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numba
 import numpy as np
 
 from dftc.engine.generate import loops
-from dftc.engine.inputs import Arms, Grid, Models, Modules, Record
-from dftc.components.faults import FaultTable
+from dftc.engine.inputs import Arm, Grid, Model, Modules, Record
 from dftc.robot.plant import local_array
 from dftc.io.scenario import Scenario
 from dftc.engine.compile_notice import compiling
@@ -75,29 +75,31 @@ def _same_arm(a: tuple, b: tuple) -> bool:
     one set of joint placements, axes and gravity); masses and inertias may differ."""
     if not np.array_equal(a[0], b[0]) or (a[1] is None) != (b[1] is None):
         return False
-    return a[1] is None or all(np.array_equal(x, y) for x, y in zip(_kinematics(a), _kinematics(b)))
+    return a[1] is None or all(np.array_equal(a[1][k], b[1][k]) for k in (0, 1, 2, 6))
 
 
-def _inertial(compiled: list[tuple]) -> tuple:
-    """Each run's (mass, com, inertia, armature), stacked; unused (empty) for the closed form."""
-    if compiled[0][1] is None:
-        return tuple(np.zeros((len(compiled), 0)) for _ in range(4))
-    return tuple(np.stack([c[1][k] for c in compiled]) for k in (3, 4, 5, 7))
+def _own(compiled: tuple) -> tuple:
+    """A Plant.compiled() tuple with the run's own copy of the chain arrays (a pick-up writes them)."""
+    cf, chain = compiled
+    return cf, None if chain is None else tuple(np.array(a) for a in chain)
 
 
-def _stack_trajectories(built) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    K = max(b.trajectory[0].shape[1] for b in built)
-    n = built[0].plant.n
-    terms = np.zeros((len(built), n, K, 3))
-    for r, b in enumerate(built):
-        terms[r, :, :b.trajectory[0].shape[1]] = b.trajectory[0]
-    counts = np.stack([b.trajectory[1] for b in built])
-    offsets = np.stack([b.trajectory[2] for b in built])
-    return terms, counts, offsets
+def run_inputs(b, every: int, rec_t, rec, n_steps: int | None = None) -> tuple:
+    """The records ``run_loop`` takes for built scenario ``b`` (engine/inputs.py), recording into
+    ``rec_t``, ``rec``; ``n_steps`` None: the scenario's own."""
+    cf, chain = _own(b.plant.compiled())
+    mcf, mchain = _own(b.model.compiled())
+    dt = b.scenario.simulation["dt"]
+    return (Arm(cf, chain, b.plant.workspace(), np.array(b.plant.friction), local_array(b.local), b.pickup.copy()),
+            Model(mcf, mchain, np.array(b.model.friction)), b.faults.compiled(dt), b.trajectory,
+            Modules(b.params, initial_states(b), b.networks.arrays(), b.hw, b.key),
+            Grid(b.q0, b.dq0, dt, b.n_steps if n_steps is None else n_steps, b.ctrl_every, every,
+                 b.scenario.simulation["divergence_limit"]), Record(rec_t, rec))
 
 
 def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list[Trace]:
-    """Run every scenario in one compiled call on ``threads`` cores (default: all numba may use).
+    """Run every scenario on ``threads`` threads (default: as many as numba may use), each run the
+    same compiled ``run_loop`` as a single simulation, which releases the GIL.
 
     Each Trace's ``wall_time_s`` is its share of the call's wall time (wall time / B).
     """
@@ -115,41 +117,23 @@ def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list
     B = len(built)
     every = record_every(b0.scenario)
     rec_t, rec = record_buffers(b0, runs=(B,))
-    faults = FaultTable.from_scenario([f for b in built for f in b.scenario.faults],
-                                      [p for b in built for p in b.scenario.programs])
-    fault_start = np.zeros(B + 1, dtype=np.int64)
-    np.cumsum([len(b.scenario.faults) for b in built], out=fault_start[1:])
-    terms, counts, offsets = _stack_trajectories(built)
-    cf = plants[0][0]
-    work = np.stack([b.plant.workspace() for b in built])
-    friction = np.stack([b.plant.friction for b in built])
-    jp = np.stack([b.params for b in built])
-    q0 = np.stack([b.q0 for b in built])
-    dq0 = np.stack([b.dq0 for b in built])
-    div = np.array([b.scenario.simulation["divergence_limit"] for b in built], dtype=np.float64)
-    networks = b0.networks.arrays()
     out = np.zeros((B, 4), dtype=np.int64)
-    dt = b0.scenario.simulation["dt"]
-    local = np.stack([local_array(b.local) for b in built])
-    arms = Arms(cf, _kinematics(plants[0]), _inertial(plants), work, friction, local,
-                np.stack([b.pickup for b in built]))
-    models_ = Models(models[0][0], _kinematics(models[0]), _inertial(models), np.stack([b.model.friction for b in built]))
-    hw, key = np.stack([b.hw for b in built]), np.stack([b.key for b in built])
-    trajs = (terms, counts, offsets)
-    run_batch = loops().run_batch
-    previous = numba.get_num_threads()
-    numba.set_num_threads(threads or previous)
-    try:
-        # a zero-step call compiles (or loads from the disk cache) outside the timing
-        with compiling(engine_kind(b0) if B == 1 else f"batches of {engine_kind(b0)}"):
-            run_batch(arms, models_, faults.compiled(dt), fault_start, trajs,
-                      Modules(jp, np.stack([initial_states(b) for b in built]), networks, hw, key),
-                      Grid(q0, dq0, dt, 0, b0.ctrl_every, 1, div), Record(rec_t[:, :0], rec[:, :, :0]), out)
-        js = np.stack([initial_states(b) for b in built])
-        t0 = time.perf_counter()
-        run_batch(arms, models_, faults.compiled(dt), fault_start, trajs, Modules(jp, js, networks, hw, key),
-                  Grid(q0, dq0, dt, b0.n_steps, b0.ctrl_every, every, div), Record(rec_t, rec), out)
-        wall = time.perf_counter() - t0
-    finally:
-        numba.set_num_threads(previous)
+    run_loop = loops().run_loop
+
+    def run(r: int) -> None:      # the compiled loop releases the GIL: the runs go side by side on threads
+        out[r] = run_loop(*run_inputs(built[r], every, rec_t[r], rec[r]))
+
+    # a zero-step call compiles (or loads from the disk cache) outside the timing
+    with compiling(engine_kind(b0)):
+        run_loop(*run_inputs(b0, every, rec_t[0, :0], rec[0, :, :0], n_steps=0))
+    t0 = time.perf_counter()
+    workers = min(B, threads or numba.config.NUMBA_NUM_THREADS)
+    if workers == 1:
+        for r in range(B):
+            run(r)
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for f in [pool.submit(run, r) for r in range(B)]:
+                f.result()
+    wall = time.perf_counter() - t0
     return [make_trace(b, every, rec_t[r], rec[r], *(int(v) for v in out[r]), wall / B) for r, b in enumerate(built)]

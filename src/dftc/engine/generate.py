@@ -1,6 +1,6 @@
 """The compiled loop for the registered components: dispatch written out, then the loop compiled.
 
-The loop's functions (engine/loop.py, joint.py, batch_loop.py, components/faults.py) call three
+The loop's functions (engine/loop.py, joint.py, components/faults.py) call three
 dispatchers by name: ``observe``/``observe_update`` and ``control`` (a module's observer and
 controller by its code) and ``fault_torque`` (a fault by its kind). For the registered set, this
 module writes their source, one branch per component with the component's blocks as constant
@@ -33,7 +33,6 @@ class Loops:
     key: str
     layout: Layout
     run_loop: object
-    run_batch: object
     joint_step: object
     joint_step_scalars: object
     sensed_torques: object
@@ -129,7 +128,7 @@ def loops() -> Loops:
     if key in _made:
         return _made[key]
     from dftc.components import faults as faults_mod
-    from dftc.engine import batch_loop, joint, loop
+    from dftc.engine import joint, loop
     modular = registry.components("observer") + registry.components("controller")
     # the built-ins first, so that their columns (engine/layout.py names) do not move
     lay = Layout.of([c for c in modular if c.builtin] + [c for c in modular if not c.builtin])
@@ -146,8 +145,8 @@ def loops() -> Loops:
                                           "control": d["control"]}, key)
     scalars = _recompile(joint.joint_step_scalars, {"joint_step": step}, key)
     run = _recompile(loop.run_loop, {"joint_step": step, "_derivative": deriv, "sensed_torques": sensed}, key)
-    batch = _recompile(batch_loop.run_batch, {"run_loop": run}, key)
-    made = Loops(key, lay, run, batch, step, scalars, sensed, add, src)
+    run = _recompile(loop.run_borrowed, {"run_loop": run}, key)
+    made = Loops(key, lay, run, step, scalars, sensed, add, src)
     _made[key] = made
     return made
 
@@ -158,7 +157,7 @@ def specialize(dispatcher):
     Parameters
     ----------
     dispatcher : numba function
-        An ``@njit`` function that calls ``joint_step``, ``run_loop``, ``run_batch``,
+        An ``@njit`` function that calls ``joint_step``, ``run_loop``,
         ``sensed_torques`` or ``add_fault_torques`` by those names.
 
     Returns
@@ -167,7 +166,7 @@ def specialize(dispatcher):
         The same code calling the versions compiled for the components registered now.
     """
     made = loops()
-    names = {"joint_step": made.joint_step, "run_loop": made.run_loop, "run_batch": made.run_batch,
+    names = {"joint_step": made.joint_step, "run_loop": made.run_loop,
              "add_fault_torques": made.add_fault_torques, "sensed_torques": made.sensed_torques}
     g = dispatcher.py_func.__globals__
     return _recompile(dispatcher, {k: v for k, v in names.items() if k in g}, made.key)

@@ -1,8 +1,7 @@
 """The compiled loop's inputs, grouped by what they describe (one record each).
 
-``run_loop(arm, model, faults, traj, modules, grid, record)`` runs one scenario;
-``run_batch(arms, models, faults, fault_start, trajs, modules, grids, record, out)`` runs B of
-them, row b of every stacked array being run b's. Each record is a named tuple, so the compiled
+``run_loop(arm, model, faults, traj, modules, grid, record)`` runs one scenario (a batch runs it
+once per scenario, on threads: engine/batch.py). Each record is a named tuple, so the compiled
 code reads ``arm.friction`` where it used to take a 25th positional argument.
 """
 from __future__ import annotations
@@ -28,6 +27,3 @@ Record = namedtuple("Record", ("t", "signals"))
 # observer and its controller, and the commands its lagging measurement pairs with
 JointInputs = namedtuple("JointInputs", ("q", "dq", "qd", "dqd", "ddqd", "tau_s", "fa_given", "u_given", "u_then",
                                          "u_next"))
-# a batch's plants and models: kinematics shared, inertial arrays stacked per run (batch_loop.py)
-Arms = namedtuple("Arms", ("cf", "kin", "inert", "work", "friction", "local", "pickup"))
-Models = namedtuple("Models", ("cf", "kin", "inert", "friction"))

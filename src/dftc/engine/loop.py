@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from dftc.engine import layout as L
+from dftc.engine.borrow import borrowed
 from dftc.components.faults import add_fault_torques
 from dftc.engine.inputs import JointInputs
 from dftc.engine.joint import bases_of, joint_step
@@ -64,8 +65,8 @@ def sensed_torques(plant_cf, plant_chain, work, friction, faults, step, t, q, dq
         tau_s[i] = work[work.shape[0] - n + i] - armature[i] * ddq[i]
 
 
-@njit(cache=True, error_model="numpy")
-def run_loop(arm, model, faults, traj, modules, grid, record):
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_loop(arm, model, faults, traj, modules, grid, record, arena):
     """Run grid.n_steps plant steps of size grid.dt; returns (n_recorded, steps_done, status, bad_joint).
 
     Nothing is raised on non-finite or absurd values (IEEE arithmetic, error_model numpy; the
@@ -75,6 +76,7 @@ def run_loop(arm, model, faults, traj, modules, grid, record):
     limit or not finite after a plant step (DIVERGED, steps_done includes that step). The
     samples recorded before it are kept; where the record has room, the slot after them holds
     the state it stopped in (see ``_stopped``), outside the n_recorded samples.
+    ``arena`` holds the loop's work arrays (at least ``_arena_size`` entries).
 
     The inputs are the records of engine/inputs.py: ``arm`` the plant (the truth), ``model`` the
     modules' nominal model, ``faults`` FaultTable.compiled(dt), ``traj`` = (terms, counts, offsets),
@@ -92,17 +94,27 @@ def run_loop(arm, model, faults, traj, modules, grid, record):
     fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis = networks
     n = q0.shape[0]
     Ts = dt * ctrl_every
-    scratch = np.zeros(fq.shape[0] * fdq.shape[0] + cg.shape[0] + cpo.shape[0] + cpc.shape[0])
+    depth = _depth(hw)
+    nv = _N_VECTORS
+    at = _N_VECTORS * n        # the work arrays, carved from ``arena`` (see _arena_size)
+    scratch = arena[at:at + _scratch_size(networks)]
+    at += scratch.shape[0]
     bases = bases_of(networks, scratch)       # the modules' RBF work rows, one set shared in turn
-    q = q0.copy()
-    dq = dq0.copy()
-    u = np.zeros(n)
-    qd_now = np.zeros(n)
-    tau = np.zeros(n)
-    qs = np.zeros(n)
-    dqs = np.zeros(n)
-    k1v = np.zeros(n); k2q = np.zeros(n); k2v = np.zeros(n)
-    k3q = np.zeros(n); k3v = np.zeros(n); k4q = np.zeros(n); k4v = np.zeros(n)
+    (q, dq, u, qd_now, tau, qs, dqs, k1v, k2q, k2v, k3q, k3v, k4q, k4v, armature, qm, dqm, taum, u_then, u_next,
+     command, act, held, tau_s, ddq_s, f_oracle, u_ct, dqd_now, ddqd_now, a0, col, a_prev, dq_prev,
+     res) = _vectors(arena, n, nv)
+    sensor_state = arena[at:at + 3 * n].reshape((n, 3))
+    at += 3 * n
+    hist = arena[at:at + 3 * n * depth].reshape((3, n, depth))
+    at += 3 * n * depth
+    cmd = arena[at:at + n * (depth + 1)].reshape((n, depth + 1))   # each module's last commands, to pair with its lagging sensors
+    at += n * (depth + 1)
+    cw = (a0, col, a_prev, dq_prev, res, arena[at:at + n * n].reshape((n, n)),
+          arena[at + n * n:at + 2 * n * n].reshape((n, n)), arena[at + 2 * n * n:at + 3 * n * n].reshape((n, n)))
+    arena[:at + 3 * n * n] = 0.0
+    for i in range(n):
+        q[i] = q0[i]
+        dq[i] = dq0[i]
     # what the observer levels and controllers need beyond each joint's own signals
     sense = False      # some module reads its output torque sensor
     oracle = False     # the centralized observer runs
@@ -111,38 +123,21 @@ def run_loop(arm, model, faults, traj, modules, grid, record):
         sense = sense or jp[i, L.NEEDS_TAU] != 0.0
         oracle = oracle or jp[i, L.GIVEN_FAULT] != 0.0
         central_ctrl = central_ctrl or jp[i, L.GIVEN_TORQUE] != 0.0
-    armature = _armature(plant_chain, n)   # the plant's rotor inertias, on the motor side of each sensor
+    _armature(plant_chain, armature)   # the plant's rotor inertias, on the motor side of each sensor
     # the modules' hardware: imperfect sensors, actuators with a torque loop (rows of zeros: ideal)
     sensors_on = False
     actuators_on = False
-    depth = 1
     for i in range(n):
         for c in range(hw.shape[1]):
             if c == H.H_ACT_KEEP or c == H.H_ACT_MEAN or c == H.H_U_RES:
                 actuators_on = actuators_on or hw[i, c] != 0.0
             else:
                 sensors_on = sensors_on or hw[i, c] != 0.0
-        depth = max(depth, int(hw[i, H.H_DELAY]) + 1)
-    sensor_state = np.zeros((n, 3))
-    hist = np.zeros((3, n, depth))
-    qm = np.zeros(n)          # what each module senses of its joint
-    dqm = np.zeros(n)
-    taum = np.zeros(n)
-    cmd = np.zeros((n, depth + 1))   # each module's last commands, to pair with its lagging sensors
-    u_then = np.zeros(n)
-    u_next = np.zeros(n)
-    command = np.zeros(n)     # what the actuators are given: the commands at their resolution
-    act = np.zeros(n)         # the torque loops' states
-    held = np.zeros(n)        # the torque the actuators deliver over the step, before any fault
-    tau_s = np.zeros(n)
+    # qm, dqm, taum: what each module senses of its joint; command: what the actuators are given
+    # (the commands at their resolution); act: the torque loops' states; held: the torque the
+    # actuators deliver over the step, before any fault
     if not sense:
         tau_s[:] = np.nan     # recorded as not measured
-    ddq_s = np.zeros(n)
-    f_oracle = np.zeros(n)
-    u_ct = np.zeros(n)
-    dqd_now = np.zeros(n)
-    ddqd_now = np.zeros(n)
-    cw = central.workspace(n)
     n_rec = 0
     sample = 0
     for k in range(n_steps):
@@ -229,14 +224,50 @@ def run_loop(arm, model, faults, traj, modules, grid, record):
 
 
 @njit(cache=True)
-def _armature(chain, n):
-    """The chain's rotor inertias (zeros for the closed form, whose chain is None)."""
-    out = np.zeros(n)
+def _armature(chain, out):
+    """The chain's rotor inertias into ``out`` (zeros for the closed form, whose chain is None)."""
     if chain is None:
-        return out
-    for i in range(n):
+        return
+    for i in range(out.shape[0]):
         out[i] = chain[7][i]
-    return out
+
+
+_N_VECTORS = 34      # the loop's work vectors of n entries (_vectors)
+
+
+@njit(cache=True)
+def _vectors(arena, n, nv):
+    """The first nv * n entries of ``arena`` as 34 vectors of n."""
+    return (arena[0:n], arena[n:2 * n], arena[2 * n:3 * n], arena[3 * n:4 * n], arena[4 * n:5 * n],
+            arena[5 * n:6 * n], arena[6 * n:7 * n], arena[7 * n:8 * n], arena[8 * n:9 * n], arena[9 * n:10 * n],
+            arena[10 * n:11 * n], arena[11 * n:12 * n], arena[12 * n:13 * n], arena[13 * n:14 * n],
+            arena[14 * n:15 * n], arena[15 * n:16 * n], arena[16 * n:17 * n], arena[17 * n:18 * n],
+            arena[18 * n:19 * n], arena[19 * n:20 * n], arena[20 * n:21 * n], arena[21 * n:22 * n],
+            arena[22 * n:23 * n], arena[23 * n:24 * n], arena[24 * n:25 * n], arena[25 * n:26 * n],
+            arena[26 * n:27 * n], arena[27 * n:28 * n], arena[28 * n:29 * n], arena[29 * n:30 * n],
+            arena[30 * n:31 * n], arena[31 * n:32 * n], arena[32 * n:33 * n], arena[33 * n:34 * n])
+
+
+@njit(cache=True)
+def _depth(hw):
+    """Samples of command history the modules' sensor delays need (1: none)."""
+    depth = 1
+    for i in range(hw.shape[0]):
+        depth = max(depth, int(hw[i, H.H_DELAY]) + 1)
+    return depth
+
+
+@njit(cache=True)
+def _scratch_size(networks):
+    fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis = networks
+    return fq.shape[0] * fdq.shape[0] + cg.shape[0] + cpo.shape[0] + cpc.shape[0]
+
+
+@njit(cache=True)
+def _arena_size(networks, hw, n):
+    """Entries of the arena run_loop carves its work arrays from."""
+    depth = _depth(hw)
+    return _N_VECTORS * n + _scratch_size(networks) + 3 * n + 3 * n * depth + n * (depth + 1) + 3 * n * n
 
 
 @njit(cache=True)
@@ -325,3 +356,16 @@ def _record(local, jp, js, q, dq, qd, u, held, tau, net, ddq, rec, r):
         rec[R_Z, r, i] = net[i] - local[i, 0] * ddq[i] - g_i
         for k in range(7):
             rec[R_X1 + k, r, i] = x[int(jp[i, L.REC + k])]
+
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_borrowed(arm, model, faults, traj, modules, grid, record):
+    """``run_loop`` on borrowed inputs (engine/borrow.py): what a run calls from Python, which
+    holds every input array until it returns; its work arrays are carved from one arena, borrowed
+    too and kept alive here until the loop returns."""
+    arena = np.empty(_arena_size(modules.networks, modules.hardware, grid.q0.shape[0]))
+    out = run_loop(borrowed(arm), borrowed(model), borrowed(faults), borrowed(traj), borrowed(modules),
+                   borrowed(grid), borrowed(record), borrowed(arena))
+    arena[0] = 0.0        # the arena lives until the loop has returned
+    return out

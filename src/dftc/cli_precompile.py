@@ -1,0 +1,65 @@
+"""`dftc precompile`: compile the engine ahead of the first run, into the installed cache.
+
+``make`` runs it right after installing (the Makefile's install step), so that a first
+``dftc run`` loads the compiled loop instead of waiting for numba. The kernels of the built-in
+components for both kinds of arm (the closed-form configuration A, serial chains) are compiled
+in two processes at once, each running what ``dftc run`` runs (the scenario, its fault-free
+twin, the metrics and the figures) on a short variant of a shipped scenario. They go to the
+installed cache (``_cache.installed_dir()``), from which each new user cache is seeded
+(``_cache.configure``); components registered later compile on their first use, as before.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+# one shipped scenario per kind of compiled loop
+KINDS = ("paper_config_a", "paper_config_b")
+DURATION = 0.02      # s: long enough for a sample, a recorded sample and the fault
+
+
+def warm(name: str, out: Path) -> None:
+    """Run a short variant of shipped scenario ``name`` as ``dftc run`` would, into ``out``."""
+    from dftc.engine.sim import simulate
+    from dftc.io.scenario import shipped
+    from dftc.studies.outputs import prepare_output, write_run
+    from dftc.studies.reproduce import fault_free_runs
+    sc = shipped(name)
+    sc = sc.replace({"simulation.duration": DURATION,
+                     "faults": [dict(f, onset=DURATION / 2) for f in sc.to_dict()["faults"]]})
+    prepare_output(out, [sc.name])
+    twins = [simulate(tw) for tw in fault_free_runs(sc)]
+    write_run(simulate(sc), out, figures=True, fault_free=twins, fdi_settings=sc.fdi)
+
+
+DONE = "complete"     # written into the installed cache's folder once every kind compiled
+
+
+def precompile(if_missing: bool = False, log=print) -> float:
+    """Compile every kind into the installed cache, in parallel; returns the wall time [s].
+    ``if_missing``: nothing to do where the cache for these sources is complete."""
+    from dftc import _cache
+    into = _cache.installed_dir()
+    done = into / _cache.source_hash() / DONE
+    if if_missing and done.exists():
+        return 0.0
+    into.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ, DFTC_CACHE_DIR=str(into))
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        procs = [subprocess.Popen([sys.executable, "-c", f"from dftc.cli_precompile import warm; "
+                                   f"from pathlib import Path; warm({name!r}, Path({tmp!r}) / {name!r})"],
+                                  env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                 for name in KINDS]
+        errors = [(name, p.communicate()[1]) for name, p in zip(KINDS, procs) if p.wait() != 0]
+    wall = time.perf_counter() - t0
+    if errors:
+        name, err = errors[0]
+        raise RuntimeError(f"precompile: compiling for {name} failed: {err.strip().splitlines()[-1:]}")
+    done.write_text(f"{wall:.1f} s\n", encoding="utf-8")
+    log(f"dftc: compiled the engine into {into / _cache.source_hash()} in {wall:.1f} s")
+    return wall
