@@ -25,7 +25,7 @@ reproduce: $(VENV)/.installed
 
 test: $(VENV)/.installed-test
 	$(BIN)/dftc precompile --if-missing
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2 --dist loadfile
 
 # the property-based fuzz tests (tests/test_fuzz_*.py) with thousands of random examples each;
 # failures are kept in .hypothesis/ and replayed first next time (make test runs few, derandomized)

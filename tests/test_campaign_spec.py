@@ -37,7 +37,12 @@ def with_(path: str, value, raw=None):
     return raw
 
 
-DELETE = object()
+class _Delete:
+    def __repr__(self):
+        return "<deleted>"
+
+
+DELETE = _Delete()      # a stable repr: the test ids are the same in every process
 
 BAD = [
     ("name", DELETE, "name: required"),

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from numba import njit
 
 import dftc
 from dftc.components import registry
@@ -84,6 +85,23 @@ def test_a_declaration_is_refused_naming_what_is_wrong(change, needle):
     with pytest.raises(DeclarationError, match=needle.replace("(", r"\(").replace(")", r"\)")):
         registry.register(dftc.Component(**fields))
     assert fields["name"] not in registry.names("controller")
+
+
+@njit(cache=True)
+def _allocating_step(p, x, w, s, m, b, Ts):
+    e = np.zeros(2)
+    e[0] = s.qd - s.q
+    e[1] = s.dqd - s.dq
+    return p[0] * e[0] + p[1] * e[1]
+
+
+def test_a_step_that_allocates_is_found_and_compiles_the_loop_with_reference_counts(plugins):
+    """The loop runs without numba's reference counting unless a step needs it (generate._allocates)."""
+    from dftc.engine.generate import _allocates
+    pd = dftc.Component(name="pd_alloc", kind="controller", step=_allocating_step, doc="a PD on a work array",
+                        params=(dftc.Param("kp", 1.0, "kp"), dftc.Param("kd", 1.0, "kd")))
+    assert _allocates(pd)
+    assert [c.name for c in registry.components() if _allocates(c)] == []       # the built-ins and the examples
 
 
 def test_the_builtins_keep_their_codes_and_a_name_is_taken_once(plugins):

@@ -11,9 +11,9 @@ import math
 
 import numpy as np
 from llvmlite import ir
-from numba import carray, njit, types
+from numba import config, njit, types
 from numba.core import cgutils
-from numba.extending import intrinsic, overload
+from numba.extending import intrinsic
 
 from dftc.components.expr_parse import (
     OP_ABS, OP_ADD, OP_ATAN, OP_ATAN2, OP_CONST, OP_COS, OP_DIV, OP_DQ, OP_EXP, OP_LOG, OP_MIN, OP_MUL,
@@ -25,22 +25,20 @@ __all__ = ["evaluate_program"]
 
 @intrinsic
 def _stack_buffer(typingctx):
-    """Pointer to ``STACK_SIZE`` doubles on the native call stack (no heap allocation)."""
+    """Pointer to ``STACK_SIZE`` doubles on the native stack of the function that calls it
+    (the code is emitted in the caller's frame: no heap allocation, no reference counting)."""
     def codegen(context, builder, signature, args):
         return cgutils.alloca_once(builder, ir.DoubleType(), size=STACK_SIZE)
     return types.CPointer(types.float64)(), codegen
 
 
 def _new_stack():
-    """The VM's stack: a numpy array in plain Python (NUMBA_DISABLE_JIT=1), on the native stack when compiled."""
+    """The VM's stack in plain Python (NUMBA_DISABLE_JIT=1): a numpy array."""
     return np.empty(STACK_SIZE)
 
 
-@overload(_new_stack)
-def _new_stack_compiled():
-    def impl():
-        return carray(_stack_buffer(), STACK_SIZE)
-    return impl
+# what evaluate_program indexes as its stack: compiled, a pointer into its own frame
+_stack = _new_stack if config.DISABLE_JIT else _stack_buffer
 
 
 @njit(cache=True, error_model="numpy")
@@ -51,7 +49,7 @@ def evaluate_program(code, consts, code_start, code_end, const_start, q, dq, t, 
     ``code`` must come from :func:`parse` / :func:`pack`: the stack height is
     checked there, not here.
     """
-    stack = _new_stack()
+    stack = _stack()
     sp = 0
     for i in range(code_start, code_end, 2):
         op = code[i]

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from numba.core import errors
 
 from dftc.components import registry
 from dftc.engine.layout import Layout
@@ -101,7 +102,7 @@ def dispatch_source(lay: Layout, faults) -> tuple[str, dict]:
     return "\n".join(lines) + "\n", names
 
 
-def _recompile(dispatcher, replace: dict, tag: str | None):
+def _recompile(dispatcher, replace: dict, tag: str | None, **override):
     """A copy of a numba function whose globals named in ``replace`` are swapped; cached under
     ``<qualname>_<tag>`` when ``tag`` is given (else not cached: it is inlined into one that is).
     With NUMBA_DISABLE_JIT the copy is the plain Python function."""
@@ -116,7 +117,37 @@ def _recompile(dispatcher, replace: dict, tag: str | None):
         return f
     options = {k: v for k, v in dispatcher.targetoptions.items() if k not in ("nopython", "boundscheck")}
     options["cache"] = tag is not None
+    options.update(override)
     return njit(**options)(f)
+
+
+def _allocates(component) -> bool:
+    """True if a (user) observer's or controller's step cannot be compiled without numba's
+    reference counting (it allocates arrays, say): the loop is then compiled with it. Probed by
+    compiling the step alone on arguments of the loop's types; the built-ins allocate nothing."""
+    if component.builtin or component.kind == "fault":
+        return False
+    from numba import typeof
+    from dftc.components.signals import Bases, JointSignals
+    row = np.zeros(2)
+    base = (typeof(row),) * 3 + (typeof(JointSignals(*[0.0] * len(JointSignals._fields))), typeof(row),
+                                 typeof(Bases(*[row] * len(Bases._fields))))
+    step, update = component.step, component.update
+
+    def probe_step(p, x, w, s, m, b, Ts):
+        return step(p, x, w, s, m, b, Ts)
+
+    def probe_update(p, x, w, s, m, b, u, Ts):
+        update(p, x, w, s, m, b, u, Ts)
+    probes = [(probe_step, base + (typeof(0.0),))]
+    if update is not None:
+        probes.append((probe_update, base + (typeof(0.0), typeof(0.0))))
+    for probe, sig in probes:
+        try:
+            njit(_nrt=False)(probe).compile(sig)
+        except errors.NumbaError:
+            return True
+    return False
 
 
 _made: dict[str, Loops] = {}
@@ -144,7 +175,10 @@ def loops() -> Loops:
     step = _recompile(joint.joint_step, {"observe": d["observe"], "observe_update": d["observe_update"],
                                           "control": d["control"]}, key)
     scalars = _recompile(joint.joint_step_scalars, {"joint_step": step}, key)
-    run = _recompile(loop.run_loop, {"joint_step": step, "_derivative": deriv, "sensed_torques": sensed}, key)
+    # without numba's reference counting (about twice as fast) unless a component step needs it
+    counted = any(_allocates(c) for c in modular)
+    run = _recompile(loop.run_loop, {"joint_step": step, "_derivative": deriv, "sensed_torques": sensed}, key,
+                     _nrt=counted)
     run = _recompile(loop.run_borrowed, {"run_loop": run}, key)
     made = Loops(key, lay, run, step, scalars, sensed, add, src)
     _made[key] = made

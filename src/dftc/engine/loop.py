@@ -65,7 +65,7 @@ def sensed_torques(plant_cf, plant_chain, work, friction, faults, step, t, q, dq
         tau_s[i] = work[work.shape[0] - n + i] - armature[i] * ddq[i]
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
+@njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
 def run_loop(arm, model, faults, traj, modules, grid, record, arena):
     """Run grid.n_steps plant steps of size grid.dt; returns (n_recorded, steps_done, status, bad_joint).
 
