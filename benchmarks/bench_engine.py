@@ -20,7 +20,7 @@ realism entries (below).
   MuJoCo, the loop in C through nstep): the physics-engine floor (benchmarks/mujoco_arm.py).
 - joint_step_us_compiled / joint_step_us_python: one joint module's observer + controller step
   (benchmarks/joint_step_bench.py).
-- batch: 16 scenarios (different faults) in one compiled call on 1 and 2 threads, and one by one.
+- batch: 16 scenarios (different faults) side by side on 1 and 2 threads (simulate_many), and one by one.
 - realism: µs per plant step of configuration B and of configuration A's chain form, each ideal
   and with preset = "realistic" on the same dt and control period (1e-4 s, and 1e-3 s), the same
   gains and faults, interleaved, best of 9 each; realistic / ideal best over best and as the
@@ -32,8 +32,12 @@ realism entries (below).
   torque_sensor (user_component_step_ratio), and dftc + local where the loop also serves the user
   components against a process with the built-ins alone (registered_components_cost_ratio), in
   processes of their own (benchmarks/bench_components.py).
+- first_run_s: `dftc run paper_config_a` (run, twin, metrics, figures) in a new process with an
+  empty cache, the cache compiled at install (`dftc precompile`, which make runs) present.
 - compile_s_first / compile_s_cached: wall time of a new process that imports dftc and runs a
-  0.01 s scenario, with an empty numba cache, then with the cache filled.
+  0.01 s scenario with nothing compiled (no cache, no installed cache), then with the cache filled.
+- mujoco_rollout_scenario_steps_per_s: MuJoCo's multi-threaded batch stepper (mujoco.rollout)
+  on the same arm, runs and threads as the batch.
 """
 from __future__ import annotations
 
@@ -223,7 +227,16 @@ def batch(n_runs: int = 16, duration: float = 2.0, repeat: int = 7) -> dict:
             "batch_speedup_2cores": float(np.median(ratios)),
             "batch_speedup_2cores_best_over_best": walls[1] / walls[2],
             "batch_speedup_over_one_by_one": serial / walls[2],
-            "machine_speedup_2cores_pure_compute": _pure_compute_ceiling()}
+            "machine_speedup_2cores_pure_compute": _pure_compute_ceiling(),
+            "batch_over_before": steps / walls[2] / BATCH_BEFORE,
+            **_rollout(steps / walls[2], n_runs, duration)}
+
+
+def _rollout(dftc_rate: float, n_runs: int, duration: float) -> dict:
+    """MuJoCo's own batch stepper on the same arm, runs and threads (benchmarks/mujoco_arm.py)."""
+    import mujoco_arm
+    rate = mujoco_arm.rollout_steps_per_s(n_runs, duration, threads=2)
+    return {"mujoco_rollout_scenario_steps_per_s": rate, "batch_over_mujoco_rollout": dftc_rate / rate}
 
 
 # the realism layer's cost: the same arm and time grid, ideal and with every realistic table
@@ -336,9 +349,27 @@ def scaling() -> dict:
     return bench_scaling.measure()
 
 
+def first_run() -> dict:
+    """``dftc run paper_config_a`` in a new process with an empty cache right after install (the
+    cache ``make`` compiles at install present, as `dftc precompile --if-missing` leaves it):
+    wall time of the whole command, run, fault-free twin, metrics and figures included."""
+    subprocess.run([sys.executable, "-m", "dftc", "precompile", "--if-missing"], check=True, capture_output=True)
+    times = []
+    for _ in range(2):
+        with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
+            env = dict(os.environ, DFTC_CACHE_DIR=cache)
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "dftc", "run", "paper_config_a", "--out", out], env=env, check=True,
+                           capture_output=True)
+            times.append(time.perf_counter() - t0)
+    return {"first_run_s": min(times)}
+
+
 def compile_times() -> dict:
+    """A 0.01 s run in a new process with nothing compiled (no cache, no installed cache), then
+    in the next process."""
     with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
-        env = dict(os.environ, DFTC_CACHE_DIR=cache)
+        env = dict(os.environ, DFTC_CACHE_DIR=cache, DFTC_PRECOMPILED="none")
         code = ("from dftc.io import scenario; from dftc.engine import sim; "
                 "sim.simulate(scenario.shipped('paper_config_a').replace({'simulation.duration': 0.01, 'faults': []}))")
         times = []
@@ -349,10 +380,15 @@ def compile_times() -> dict:
     return {"compile_s_first": times[0], "compile_s_cached": times[1]}
 
 
-GOALS = [("numpy_over_dftc_paired_median", ">=", 200.0), ("dftc_over_mujoco_euler_paired_median", "<=", 1.0),
-         ("joint_step_us_compiled", "<=", 0.5), ("batch_speedup_2cores", ">=", 1.8),
-         ("peak_mem_600s_mb", "<", 200.0), ("scaling_loglog_slope_n4_12", "<=", 2.0),
-         ("modular_6dof_real_time_factor", ">", 20.0),
+# batch_scenario_steps_per_s of the engine before the loop ran without reference counting (one
+# parallel kernel over the runs), on the machine of benchmarks/results.json then (2-core Xeon)
+BATCH_BEFORE = 1.215e6
+
+GOALS = [("numpy_over_dftc_paired_median", ">=", 200.0), ("dftc_over_mujoco_euler_paired_median", "<=", 0.5),
+         ("joint_step_us_compiled", "<=", 0.2), ("batch_speedup_2cores", ">=", 1.8),
+         ("batch_over_before", ">=", 4.0), ("batch_over_mujoco_rollout", ">=", 3.0), ("first_run_s", "<=", 10.0),
+         ("peak_mem_600s_mb", "<", 150.0), ("scaling_loglog_slope_n4_12", "<=", 2.0),
+         ("modular_6dof_real_time_factor", ">=", 40.0),
          ("realism_over_ideal_config_b_paired_median", "<=", 1.25),
          ("realism_over_ideal_config_a_chain_paired_median", "<=", 1.25),
          ("campaign_over_simulate_many", ">=", 0.85), ("user_component_step_ratio", "<=", 1.2),
@@ -365,6 +401,12 @@ def campaign() -> dict:
     return campaign_bench()
 
 
+def parts() -> dict:
+    """Where the loop's time goes, and its floor (benchmarks/bench_parts.py)."""
+    import bench_parts
+    return bench_parts.measure()
+
+
 def components() -> dict:
     """User components against built-ins of similar work, in processes of their own (bench_components.py)."""
     from bench_components import components_bench
@@ -372,12 +414,11 @@ def components() -> dict:
 
 
 def main(argv=None) -> int:
-    import numba
     argv = sys.argv[1:] if argv is None else argv
-    res = {"machine": {"cpu": cpu_name(), "cpus": os.cpu_count(), "python": sys.version.split()[0],
-                       "numpy": np.__version__, "numba": numba.__version__}}
-    for part in (closed_loop, references, uncompiled, joint_step, batch, realism, campaign, components, scaling,
-                 memory, compile_times):
+    from dftc.io.machine import describe
+    res = {"machine": describe()}
+    for part in (closed_loop, references, uncompiled, joint_step, parts, batch, realism, campaign, components,
+                 scaling, memory, first_run, compile_times):
         t0 = time.perf_counter()
         res.update(part())
         print(f"{part.__name__}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
@@ -403,7 +444,9 @@ def readme_block(r: dict) -> str:
             ("python-control `input_output_response`", r["python_control_us_per_step"]),
             ("MuJoCo, same arm, Euler, PD torque, physics only", r["mujoco_euler_us_per_step"])]
     m = r["machine"]
-    lines = [f"Machine: {m['cpu']}, {m['cpus']} cores, Python {m['python']}, numba {m['numba']}.", "",
+    isa = ", ".join(m.get("instruction_sets", [])) or "not reported"
+    lines = [f"Machine: {m['cpu']} ({m.get('llvm_host_cpu', '?')} to LLVM; {isa}), {m['cpus']} cores, "
+             f"Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}, MuJoCo {m.get('mujoco', '?')}.", "",
              "| configuration A closed loop | µs per 1e-4 s step | × dftc |", "|---|---|---|"]
     lines += [f"| {name} | {v:.3g} | {v / d:.3g} |" for name, v in rows]
     lines += [
@@ -415,10 +458,18 @@ def readme_block(r: dict) -> str:
         "(`joint_step_us_python`);",
         f"- a batch of {r['batch_runs']} runs: {r['batch_scenario_steps_per_s']:.3g} scenario-steps per second on "
         f"2 threads, {r['batch_speedup_2cores']:.2f} × the same batch on 1 thread (`batch_speedup_2cores`; a "
-        f"compute-only kernel gains {r['machine_speedup_2cores_pure_compute']:.2f} here), bit-identical to single runs;",
+        f"compute-only kernel gains {r['machine_speedup_2cores_pure_compute']:.2f} here), bit-identical to single runs; "
+        f"{r['batch_over_before']:.2f} × the {BATCH_BEFORE:.3g} of the engine before its loop ran without reference "
+        f"counting (`batch_over_before`), {r['batch_over_mujoco_rollout']:.2f} × MuJoCo's own batch stepper "
+        f"`mujoco.rollout` on the same arm, runs and threads ({r['mujoco_rollout_scenario_steps_per_s']:.3g}, "
+        "`batch_over_mujoco_rollout`);",
         f"- a 600 s run at dt = 1e-4 s with the default recording peaks at {r['peak_mem_600s_mb']:.0f} MiB resident "
         f"(`peak_mem_600s_mb`); the same process after a 0.01 s run holds {r['peak_mem_0.01s_mb']:.0f} MiB "
         "(Python, numpy, numba, the compiled code);",
+        "- where the time goes (`python benchmarks/bench_parts.py`): the loop takes "
+        + ", ".join(f"{r['loop_over_floor'][a]:.2f} × ({a})" for a in r["loop_over_floor"])
+        + " the floor its math needs (transcendental calls and fused multiply-adds, priced on this machine; "
+        "`loop_over_floor`);",
         "- cost against the number of joints n (arms from modules): "
         + ", ".join(f"{n}: {v:.1f}" for n, v in r["scaling_us_per_step"].items())
         + f" µs per step; log-log slope {r['scaling_loglog_slope_n4_12']:.2f} from 4 to 12 joints; the 6-DOF "
@@ -442,7 +493,10 @@ def readme_block(r: dict) -> str:
         f"with them registered, dftc itself runs at {r['dftc_with_user_components_us_per_step']:.2f} against "
         f"{r['dftc_builtins_only_us_per_step']:.2f} µs with the built-ins alone "
         f"({r['registered_components_cost_ratio']:.2f} ×, `registered_components_cost_ratio`);",
-        f"- compiling: {r['compile_s_first']:.1f} s for a short run in a new process with an empty cache "
+        f"- the first run: `dftc run paper_config_a` right after `make` (which compiles the engine at install, "
+        f"`dftc precompile`) takes {r['first_run_s']:.1f} s in a new process with an empty cache, the run, its "
+        "fault-free twin, the metrics and the figures included (`first_run_s`);",
+        f"- compiling: {r['compile_s_first']:.1f} s for a short run in a new process with nothing compiled "
         f"(`compile_s_first`), {r['compile_s_cached']:.1f} s in the next process (`compile_s_cached`), "
         "both process wall times with the imports.",
     ]
@@ -516,6 +570,11 @@ def campaign_section(r: dict) -> list[str]:
         f"Speedup of 2 workers over 1: {r['campaign_2workers_speedup']:.2f}.", ""]
 
 
+def bench_parts_table(r: dict) -> str:
+    import bench_parts
+    return bench_parts.table(r).strip()
+
+
 def markdown(r: dict) -> str:
     d = r["dftc_us_per_step"]
 
@@ -528,7 +587,9 @@ def markdown(r: dict) -> str:
     lines = [
         "# Benchmark results", "",
         f"Regenerate with `make bench` (benchmarks/bench_engine.py). All numbers come from one run on one "
-        f"machine ({m.get('cpu', 'cpu not recorded')}, {m['cpus']} cores, Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}); ratios "
+        f"machine ({m.get('cpu', 'cpu not recorded')}, {m['cpus']} cores, "
+        f"{', '.join(m.get('instruction_sets', [])) or 'instruction sets not recorded'}, Python {m['python']}, "
+        f"numpy {m['numpy']}, numba {m['numba']}, llvmlite {m.get('llvmlite', '?')}, MuJoCo {m.get('mujoco', '?')}); ratios "
         "compare numbers of that run. Configuration A's closed loop (plant + 2 observers + 2 controllers), "
         "dt = control period = 1e-4 s, except where a section says otherwise.", "",
         "## Closed loop, per simulated step of 1e-4 s", "",
@@ -562,15 +623,25 @@ def markdown(r: dict) -> str:
         f"(bit-identical to single runs: {'yes' if r['batch_bit_identical_to_single_runs'] else 'NO'}).", "",
         "| | wall [s] |", "|---|---|",
         f"| one by one (`sim.simulate`) | {r['one_by_one_wall_s']:.3f} |",
-        f"| one compiled call, 1 thread | {r['batch_wall_s_1thread']:.3f} |",
-        f"| one compiled call, 2 threads | {r['batch_wall_s_2threads']:.3f} |", "",
+        f"| `simulate_many`, 1 thread | {r['batch_wall_s_1thread']:.3f} |",
+        f"| `simulate_many`, 2 threads | {r['batch_wall_s_2threads']:.3f} |", "",
         f"{r['batch_scenario_steps_per_s']:.3g} scenario-steps per second on 2 threads; speedup 2 threads over 1 "
         f"(`batch_speedup_2cores`, median of the back-to-back pairs): {r['batch_speedup_2cores']:.2f} "
         f"(best over best: {r['batch_speedup_2cores_best_over_best']:.2f}); over one by one: "
         f"{r['batch_speedup_over_one_by_one']:.2f}. For scale, a kernel that only computes (no memory traffic) "
         f"gains {r['machine_speedup_2cores_pure_compute']:.2f} from the second core on this machine, measured the "
         "same way.", "",
+        f"Against the engine before its loop ran without reference counting ({BATCH_BEFORE:.3g} scenario-steps per "
+        f"second on this machine): {r['batch_over_before']:.2f} ×. MuJoCo's own multi-threaded batch stepper "
+        f"(`mujoco.rollout`, Euler, the same arm, runs and threads, every state kept): "
+        f"{r['mujoco_rollout_scenario_steps_per_s']:.3g} scenario-steps per second; dftc / MuJoCo "
+        f"{r['batch_over_mujoco_rollout']:.2f}.", "",
         *realism_section(r),
+        "## Where the time goes", "",
+        "Each part of the loop timed alone (benchmarks/bench_parts.py), compiled as the loop is and weighted by "
+        "its calls per plant step, against a floor counted from the math: the transcendental calls and fused "
+        "multiply-adds each part needs, priced on this machine.", "",
+        bench_parts_table(r), "",
         "## Cost against the number of joints", "",
         "Arms of n joints assembled from modules (benchmarks/bench_scaling.py), the paper's controller on every "
         "joint, 1 s simulated, best of 3:", "",
@@ -587,7 +658,8 @@ def markdown(r: dict) -> str:
         f"| the same process with a 0.01 s run (interpreter, numpy, numba, compiled code) [MiB] | {r['peak_mem_0.01s_mb']:.0f} |",
         f"| 600 s run: recorded samples / record period | {r['mem_600s_recorded_samples']} / {r['mem_600s_record_period_s']:g} s |",
         f"| 600 s run: record buffer, 8 ({len(SIGNALS)} n + 1) N bytes [MiB] | {r['mem_600s_record_buffer_mb']:.1f} |",
-        f"| first process, empty numba cache (`compile_s_first`) [s] | {r['compile_s_first']:.1f} |",
+        f"| `dftc run paper_config_a` after `make`, new process, empty cache (`first_run_s`) [s] | {r['first_run_s']:.1f} |",
+        f"| first process, nothing compiled (`compile_s_first`) [s] | {r['compile_s_first']:.1f} |",
         f"| next process, cache filled (`compile_s_cached`) [s] | {r['compile_s_cached']:.1f} |", "",
         "## Goals", "",
         "The ratios are medians of back-to-back pairs (numpy reference then a dftc run; dftc then MuJoCo; "

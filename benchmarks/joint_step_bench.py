@@ -21,7 +21,7 @@ from dftc.engine.joint_module import JointModule
 from dftc.engine.trajectory import reference
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)      # as in the engine's loop (engine/loop.py): no reference counting
 def _replay(p, x, q, dq, qd, dqd, ddqd, networks, scratch, Ts, u):
     u_then = 0.0           # the command held while each sample was measured (no sensor delay)
     bases = bases_of(networks, scratch)

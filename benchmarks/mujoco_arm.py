@@ -83,6 +83,34 @@ def us_per_step(duration: float = 20.0, dt: float = 1e-4, repeat: int = 3) -> fl
     return best / n * 1e6
 
 
+def rollout_steps_per_s(n_runs: int = 16, duration: float = 2.0, dt: float = 1e-4, threads: int = 2,
+                        repeat: int = 3) -> float:
+    """Best-of-``repeat`` scenario-steps per second of MuJoCo's own multi-threaded batch stepper
+    (``mujoco.rollout``, one MjData per thread) on the same arm: ``n_runs`` rollouts of
+    ``duration`` s from different initial states, Euler at ``dt``, the states of every step kept."""
+    from mujoco import rollout
+    model = mujoco.MjModel.from_xml_string(mjcf(dt=dt))
+    datas = [mujoco.MjData(model) for _ in range(threads)]
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    start = np.zeros((n_runs, mujoco.mj_stateSize(model, spec)))
+    for b in range(n_runs):
+        d = mujoco.MjData(model)
+        d.qpos[:] = [0.1 + 0.01 * b, -0.1]
+        mujoco.mj_getState(model, d, start[b], spec)
+    nstep = int(round(duration / dt))
+    control = np.tile([0.3, -0.2], (n_runs, 1, 1))
+    best = np.inf
+    with rollout.Rollout(nthread=threads) as pool:
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            state, _ = pool.rollout(model, datas, start, control, nstep=nstep)
+            best = min(best, time.perf_counter() - t0)
+    if not np.all(np.isfinite(state)):
+        raise RuntimeError("MuJoCo rollout diverged")
+    return n_runs * nstep / best
+
+
 if __name__ == "__main__":
     print(check_dynamics())
     print(f"{us_per_step():.3f} µs per step")
+    print(f"{rollout_steps_per_s():.3g} scenario-steps/s through mujoco.rollout on 2 threads")

@@ -12,7 +12,7 @@ import sys
 import threading
 
 AFTER = 3.0        # s
-ESTIMATE = "about 20 s to 2 min on 2 cores, once"
+ESTIMATE = "about 30 s to 1 min on 2 cores, once; `dftc precompile` does it ahead"
 
 
 @contextlib.contextmanager
