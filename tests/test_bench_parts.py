@@ -1,10 +1,9 @@
-"""benchmarks/bench_parts.py: the floor's transcendental counts, derived from the math of each part,
-equal the calls the timed code makes.
+"""benchmarks/bench_parts.py: the floor's transcendental counts, derived from the math of each part
+(parts_floor.py), equal the calls the timed code makes (parts_calls.py).
 
 Nothing here compiles the loop: the parts run as pure Python (a process with NUMBA_DISABLE_JIT=1,
 numpy and math counting) on synthetic signals (each arm on its reference, bounded commands),
 SAMPLES samples after the faults' onset."""
-import importlib.util
 import sys
 from collections import Counter
 from pathlib import Path
@@ -12,18 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_parts.py"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from bench_parts import ARMS  # noqa: E402
+from parts_calls import mismatches, pure_calls  # noqa: E402
+from parts_cases import ONSET, arm_scenario  # noqa: E402
+from parts_floor import PRICED, aba_count, floor_ns  # noqa: E402
 
-
-def _load():
-    spec = importlib.util.spec_from_file_location("bench_parts", _PATH)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod          # its dataclasses look their module up
-    spec.loader.exec_module(mod)
-    return mod
-
-
-P = _load()
 SAMPLES = 3
 
 
@@ -31,9 +24,9 @@ def synthetic(name):
     """SAMPLES control samples from the faults' onset: the arm on its reference, commands and
     estimates of a few N m."""
     from dftc.engine.trajectory import pack, reference
-    sc = P.arm_scenario(name, duration=1.0)
+    sc = arm_scenario(name, duration=1.0)
     traj, n, Ts = pack(sc.trajectory), sc.n_joints, sc.simulation["control_period"]
-    t = P.ONSET + Ts * np.arange(SAMPLES)
+    t = ONSET + Ts * np.arange(SAMPLES)
     ref = np.array([[reference.py_func(*traj, i, tk) for i in range(n)] for tk in t])
     rng = np.random.default_rng(3)
     u = rng.uniform(-5.0, 5.0, (SAMPLES, n))
@@ -43,7 +36,7 @@ def synthetic(name):
 
 @pytest.fixture(scope="module")
 def answer():
-    return {a["arm"]: a for a in P.pure_calls([(name, 1.0, synthetic(name), SAMPLES) for name in P.ARMS])}
+    return {a["arm"]: a for a in pure_calls([(name, 1.0, synthetic(name), SAMPLES) for name in ARMS])}
 
 
 def _calls(arm, name, joint=None):
@@ -53,9 +46,9 @@ def _calls(arm, name, joint=None):
 
 
 def test_analytic_counts_equal_the_calls_of_every_part(answer):
-    assert P.mismatches(list(answer.values())) == []
+    assert mismatches(list(answer.values())) == []
     for name, arm in answer.items():
-        n = P.arm_scenario(name, duration=1.0).n_joints
+        n = arm_scenario(name, duration=1.0).n_joints
         assert len(arm["parts"]) == 7 + 5 * n
         assert all(p["samples"] == SAMPLES and p["counts"] is not None for p in arm["parts"])   # faults too
 
@@ -83,8 +76,8 @@ def test_a_chain_stage_calls_one_sine_cosine_pair_per_joint(answer):
         arm = answer[name]
         assert _calls(arm, "plant_stage") - _calls(arm, "friction") == Counter(sin=n, cos=n)
         assert _calls(arm, "faults") == Counter(sin=1)
-    assert P.aba_count(6)["div"] == 6
-    assert P.aba_count(7) - P.aba_count(6) == P.aba_count(3) - P.aba_count(2)      # O(n)
+    assert aba_count(6)["div"] == 6
+    assert aba_count(7) - aba_count(6) == aba_count(3) - aba_count(2)      # O(n)
 
 
 def test_argument_pools_pair_each_sine_with_its_cosine(answer):
@@ -98,6 +91,6 @@ def test_argument_pools_pair_each_sine_with_its_cosine(answer):
 
 
 def test_the_floor_prices_calls_and_fused_multiply_adds():
-    ops = {k: 1.0 for k in P.PRICED} | {"div": 10.0, "fma": 0.5}
-    assert P.floor_ns(Counter(sincos=1, sin=2, exp=1, mul=7, add=3, div=1), ops) == pytest.approx(4 + 10 + 3.5)
-    assert P.floor_ns(None, ops) is None
+    ops = {k: 1.0 for k in PRICED} | {"div": 10.0, "fma": 0.5}
+    assert floor_ns(Counter(sincos=1, sin=2, exp=1, mul=7, add=3, div=1), ops) == pytest.approx(4 + 10 + 3.5)
+    assert floor_ns(None, ops) is None

@@ -212,8 +212,12 @@ def main(argv: list[str] | None = None) -> int:
             print(_components())
             return 0
         if args.command == "precompile":
-            from dftc.cli_precompile import precompile
-            precompile(args.if_missing)
+            from dftc.cli_precompile import PrecompileError, precompile
+            try:
+                precompile(args.if_missing)
+            except PrecompileError as exc:
+                print(f"dftc: error: {exc}", file=sys.stderr)
+                return 1
             return 0
         if args.command == "validate":
             sc = _load(args.scenario)

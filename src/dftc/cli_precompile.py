@@ -36,6 +36,10 @@ def warm(name: str, out: Path) -> None:
     write_run(simulate(sc), out, figures=True, fault_free=twins, fdi_settings=sc.fdi)
 
 
+class PrecompileError(RuntimeError):
+    """Compiling ahead failed; the message names the kind of arm or the folder."""
+
+
 DONE = "complete"     # written into the installed cache's folder once every kind compiled
 
 
@@ -47,7 +51,11 @@ def precompile(if_missing: bool = False, log=print) -> float:
     done = into / _cache.source_hash() / DONE
     if if_missing and done.exists():
         return 0.0
-    into.mkdir(parents=True, exist_ok=True)
+    try:
+        into.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PrecompileError(f"precompile: cannot write the installed cache {into} ({exc.strerror}); "
+                              "set DFTC_PRECOMPILED to a writable folder") from None
     env = dict(os.environ, DFTC_CACHE_DIR=str(into))
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
@@ -59,7 +67,8 @@ def precompile(if_missing: bool = False, log=print) -> float:
     wall = time.perf_counter() - t0
     if errors:
         name, err = errors[0]
-        raise RuntimeError(f"precompile: compiling for {name} failed: {err.strip().splitlines()[-1:]}")
+        last = (err.strip().splitlines() or ["no message"])[-1]
+        raise PrecompileError(f"precompile: compiling for {name} failed: {last}")
     done.write_text(f"{wall:.1f} s\n", encoding="utf-8")
     log(f"dftc: compiled the engine into {into / _cache.source_hash()} in {wall:.1f} s")
     return wall

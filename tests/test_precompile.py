@@ -1,0 +1,67 @@
+"""The cache compiled at install (dftc precompile, which make runs) seeds each new cache."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from dftc import _cache
+from dftc.cli_precompile import DONE
+
+
+def test_a_new_cache_is_seeded_folder_by_folder_and_keeps_what_it_has(tmp_path, monkeypatch):
+    installed = tmp_path / "installed"
+    (installed / "abc" / "engine_x").mkdir(parents=True)
+    (installed / "abc" / "engine_x" / "f.nbi").write_text("index")
+    (installed / "abc" / "robot_y").mkdir()
+    (installed / "abc" / "robot_y" / "g.nbi").write_text("robot")
+    user = tmp_path / "user" / "abc"
+    (user / "robot_y").mkdir(parents=True)
+    (user / "robot_y" / "g.nbi").write_text("mine")
+    monkeypatch.setenv("DFTC_PRECOMPILED", str(installed))
+    _cache._seed(user, "abc")
+    assert (user / "engine_x" / "f.nbi").read_text() == "index"      # missing: copied
+    assert (user / "robot_y" / "g.nbi").read_text() == "mine"        # present: kept
+    assert sorted(p.name for p in user.iterdir()) == ["engine_x", "robot_y"]   # no temporaries left
+    other = tmp_path / "user" / "def"
+    _cache._seed(other, "def")                                         # other sources: nothing
+    assert not other.exists()
+    monkeypatch.setenv("DFTC_PRECOMPILED", "none")
+    fresh = tmp_path / "fresh" / "abc"
+    _cache._seed(fresh, "abc")
+    assert not fresh.exists()
+
+
+_PROBE = """
+import json
+from dftc.io import scenario
+from dftc.engine import sim
+from dftc.engine.generate import loops
+sim.simulate(scenario.shipped("paper_config_a").replace({"simulation.duration": 0.002, "faults": []}))
+st = loops().run_loop.stats
+print(json.dumps({"hits": sum(st.cache_hits.values()), "misses": sum(st.cache_misses.values())}))
+"""
+
+
+@pytest.mark.skipif(not (_cache.installed_dir() / _cache.source_hash() / DONE).exists(),
+                    reason="no installed cache for these sources: `make test` compiles it first (dftc precompile)")
+def test_a_first_run_in_an_empty_cache_loads_the_loop_compiled_at_install(tmp_path):
+    env = dict(os.environ, DFTC_CACHE_DIR=str(tmp_path / "empty"))
+    env.pop("DFTC_PRECOMPILED", None)
+    out = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout.splitlines()[-1]) == {"hits": 1, "misses": 0}
+    assert "compiling the engine" not in out.stderr
+
+
+def test_precompile_into_a_folder_it_cannot_write_is_one_line(tmp_path, monkeypatch, capsys):
+    from dftc.cli import main
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    monkeypatch.setenv("DFTC_PRECOMPILED", str(blocker / "cache"))
+    assert main(["precompile"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("dftc: error: precompile: cannot write the installed cache")
