@@ -12,22 +12,25 @@ from dftc import _cache
 from dftc.cli_precompile import DONE
 
 
-def test_a_new_cache_is_seeded_folder_by_folder_and_keeps_what_it_has(tmp_path, monkeypatch):
-    installed = tmp_path / "installed"
-    (installed / "abc" / "engine_x").mkdir(parents=True)
-    (installed / "abc" / "engine_x" / "f.nbi").write_text("index")
-    (installed / "abc" / "robot_y").mkdir()
-    (installed / "abc" / "robot_y" / "g.nbi").write_text("robot")
+def test_a_new_cache_is_seeded_with_the_functions_it_lacks_and_keeps_its_own(tmp_path, monkeypatch):
+    installed = tmp_path / "installed" / "abc"
+    files = {"engine_x/loop.run-10.py311.nbi": "index", "engine_x/loop.run-10.py311.1.nbc": "data",
+             "robot_y/aba.fd-5.py311.nbi": "theirs", "robot_y/aba.fd-5.py311.1.nbc": "their data",
+             "robot_y/rnea.g-7.py311.nbi": "g index", "robot_y/notes.txt": "not numba's"}
+    for name, text in files.items():
+        (installed / name).parent.mkdir(parents=True, exist_ok=True)
+        (installed / name).write_text(text)
     user = tmp_path / "user" / "abc"
     (user / "robot_y").mkdir(parents=True)
-    (user / "robot_y" / "g.nbi").write_text("mine")
-    monkeypatch.setenv("DFTC_PRECOMPILED", str(installed))
+    (user / "robot_y" / "aba.fd-5.py311.nbi").write_text("mine")          # its own index, no data yet
+    monkeypatch.setenv("DFTC_PRECOMPILED", str(tmp_path / "installed"))
     _cache._seed(user, "abc")
-    assert (user / "engine_x" / "f.nbi").read_text() == "index"      # missing: copied
-    assert (user / "robot_y" / "g.nbi").read_text() == "mine"        # present: kept
-    assert sorted(p.name for p in user.iterdir()) == ["engine_x", "robot_y"]   # no temporaries left
+    got = {str(p.relative_to(user)): p.read_text() for p in user.rglob("*") if p.is_file()}
+    assert got == {"engine_x/loop.run-10.py311.nbi": "index", "engine_x/loop.run-10.py311.1.nbc": "data",
+                   "robot_y/aba.fd-5.py311.nbi": "mine",                    # kept, and not given other data
+                   "robot_y/rnea.g-7.py311.nbi": "g index"}                # a function it lacked
     other = tmp_path / "user" / "def"
-    _cache._seed(other, "def")                                         # other sources: nothing
+    _cache._seed(other, "def")                                               # other sources: nothing
     assert not other.exists()
     monkeypatch.setenv("DFTC_PRECOMPILED", "none")
     fresh = tmp_path / "fresh" / "abc"

@@ -47,25 +47,35 @@ def installed_dir() -> Path:
     return Path(os.environ.get("DFTC_PRECOMPILED") or Path(sys.prefix) / "share" / "dftc" / "numba")
 
 
+_ENTRY = re.compile(r"^(.*)\.py\d+\.(\d+\.)?nb[ic]$")   # numba's index (.nbi) and data (.nbc) files
+
+
 def _seed(path: Path, h: str) -> None:
-    """Copy into ``path`` what the installed cache holds for these sources and ``path`` lacks:
-    one folder per source folder (numba's own layout), each copied whole and renamed into place,
-    so that a reader never sees half a folder and two processes seeding at once both succeed."""
+    """Copy into ``path`` what the installed cache holds for these sources and ``path`` lacks: a
+    compiled function's index and data files together, only where ``path`` has none of that
+    function's files (an index of its own would name other data), each file copied beside its
+    place and renamed, so that a reader never sees a torn file."""
     if os.environ.get("DFTC_PRECOMPILED") == "none":
         return
     src = installed_dir() / h
     if src == path or not src.is_dir():
         return
     for folder in src.iterdir():
-        if (path / folder.name).exists():
+        if not folder.is_dir():
             continue
-        try:
-            path.mkdir(parents=True, exist_ok=True)
-            tmp = path / f".{folder.name}.{os.getpid()}"
-            shutil.copytree(folder, tmp)
-            os.rename(tmp, path / folder.name)
-        except OSError:      # another process was first, or the cache is not writable: numba compiles
-            shutil.rmtree(path / f".{folder.name}.{os.getpid()}", ignore_errors=True)
+        dest = path / folder.name
+        have = {m.group(1) for f in (dest.iterdir() if dest.is_dir() else ()) if (m := _ENTRY.match(f.name))}
+        for f in sorted(folder.iterdir(), key=lambda f: f.suffix == ".nbi"):    # each index after its data
+            m = _ENTRY.match(f.name)
+            if not m or m.group(1) in have:
+                continue
+            try:
+                dest.mkdir(parents=True, exist_ok=True)
+                tmp = dest / f".{f.name}.{os.getpid()}"
+                shutil.copyfile(f, tmp)
+                os.replace(tmp, dest / f.name)
+            except OSError:       # not writable: numba compiles what it lacks
+                return
 
 
 def configure() -> Path:

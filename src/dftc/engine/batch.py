@@ -7,6 +7,8 @@ bit-identical to ``sim.simulate`` of the same scenario.
 """
 from __future__ import annotations
 
+# read by compiled code: run_inputs makes the types run_loop is compiled for
+
 import time
 from concurrent.futures import ThreadPoolExecutor
 
@@ -93,8 +95,14 @@ def run_inputs(b, every: int, rec_t, rec, n_steps: int | None = None) -> tuple:
     return (Arm(cf, chain, b.plant.workspace(), np.array(b.plant.friction), local_array(b.local), b.pickup.copy()),
             Model(mcf, mchain, np.array(b.model.friction)), b.faults.compiled(dt), b.trajectory,
             Modules(b.params, initial_states(b), b.networks.arrays(), b.hw, b.key),
-            Grid(b.q0, b.dq0, dt, b.n_steps if n_steps is None else n_steps, b.ctrl_every, every,
-                 b.scenario.simulation["divergence_limit"]), Record(rec_t, rec))
+            Grid(_vector(b.q0), _vector(b.dq0), float(dt), int(b.n_steps if n_steps is None else n_steps),
+                 int(b.ctrl_every), int(every), float(b.scenario.simulation["divergence_limit"])), Record(rec_t, rec))
+
+
+def _vector(x) -> np.ndarray:
+    """A contiguous float vector: one type for the compiled loop whether the initial state was
+    given or taken from the reference (a slice), so that both use one compiled version."""
+    return np.ascontiguousarray(x, dtype=np.float64)
 
 
 def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list[Trace]:
