@@ -7,8 +7,6 @@ bit-identical to ``sim.simulate`` of the same scenario.
 """
 from __future__ import annotations
 
-# read by compiled code: run_inputs makes the types run_loop is compiled for
-
 import time
 from concurrent.futures import ThreadPoolExecutor
 
@@ -16,8 +14,7 @@ import numba
 import numpy as np
 
 from dftc.engine.generate import loops
-from dftc.engine.inputs import Arm, Grid, Model, Modules, Record
-from dftc.robot.plant import local_array
+from dftc.engine.inputs import run_inputs
 from dftc.io.scenario import Scenario
 from dftc.engine.compile_notice import compiling
 from dftc.io.schema import record_bytes, recording
@@ -80,31 +77,6 @@ def _same_arm(a: tuple, b: tuple) -> bool:
     return a[1] is None or all(np.array_equal(a[1][k], b[1][k]) for k in (0, 1, 2, 6))
 
 
-def _own(compiled: tuple) -> tuple:
-    """A Plant.compiled() tuple with the run's own copy of the chain arrays (a pick-up writes them)."""
-    cf, chain = compiled
-    return cf, None if chain is None else tuple(np.array(a) for a in chain)
-
-
-def run_inputs(b, every: int, rec_t, rec, n_steps: int | None = None) -> tuple:
-    """The records ``run_loop`` takes for built scenario ``b`` (engine/inputs.py), recording into
-    ``rec_t``, ``rec``; ``n_steps`` None: the scenario's own."""
-    cf, chain = _own(b.plant.compiled())
-    mcf, mchain = _own(b.model.compiled())
-    dt = b.scenario.simulation["dt"]
-    return (Arm(cf, chain, b.plant.workspace(), np.array(b.plant.friction), local_array(b.local), b.pickup.copy()),
-            Model(mcf, mchain, np.array(b.model.friction)), b.faults.compiled(dt), b.trajectory,
-            Modules(b.params, initial_states(b), b.networks.arrays(), b.hw, b.key),
-            Grid(_vector(b.q0), _vector(b.dq0), float(dt), int(b.n_steps if n_steps is None else n_steps),
-                 int(b.ctrl_every), int(every), float(b.scenario.simulation["divergence_limit"])), Record(rec_t, rec))
-
-
-def _vector(x) -> np.ndarray:
-    """A contiguous float vector: one type for the compiled loop whether the initial state was
-    given or taken from the reference (a slice), so that both use one compiled version."""
-    return np.ascontiguousarray(x, dtype=np.float64)
-
-
 def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list[Trace]:
     """Run every scenario on ``threads`` threads (default: as many as numba may use), each run the
     same compiled ``run_loop`` as a single simulation, which releases the GIL.
@@ -129,11 +101,11 @@ def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list
     run_loop = loops().run_loop
 
     def run(r: int) -> None:      # the compiled loop releases the GIL: the runs go side by side on threads
-        out[r] = run_loop(*run_inputs(built[r], every, rec_t[r], rec[r]))
+        out[r] = run_loop(*run_inputs(built[r], initial_states(built[r]), every, rec_t[r], rec[r]))
 
     # a zero-step call compiles (or loads from the disk cache) outside the timing
     with compiling(engine_kind(b0)):
-        run_loop(*run_inputs(b0, every, rec_t[0, :0], rec[0, :, :0], n_steps=0))
+        run_loop(*run_inputs(b0, initial_states(b0), every, rec_t[0, :0], rec[0, :, :0], n_steps=0))
     t0 = time.perf_counter()
     workers = min(B, threads or numba.config.NUMBA_NUM_THREADS)
     if workers == 1:

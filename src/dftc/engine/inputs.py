@@ -1,4 +1,5 @@
-"""The compiled loop's inputs, grouped by what they describe (one record each).
+"""The compiled loop's inputs, grouped by what they describe (one record each), and
+``run_inputs``, which makes them (and so the types the loop is compiled for) from a built scenario.
 
 ``run_loop(arm, model, faults, traj, modules, grid, record)`` runs one scenario (a batch runs it
 once per scenario, on threads: engine/batch.py). Each record is a named tuple, so the compiled
@@ -7,6 +8,10 @@ code reads ``arm.friction`` where it used to take a 25th positional argument.
 from __future__ import annotations
 
 from collections import namedtuple
+
+import numpy as np
+
+from dftc.robot.plant import local_array
 
 # read by compiled code: the fields' order is the records' layout
 
@@ -27,3 +32,29 @@ Record = namedtuple("Record", ("t", "signals"))
 # observer and its controller, and the commands its lagging measurement pairs with
 JointInputs = namedtuple("JointInputs", ("q", "dq", "qd", "dqd", "ddqd", "tau_s", "fa_given", "u_given", "u_then",
                                          "u_next"))
+
+
+def _own(compiled: tuple) -> tuple:
+    """A Plant.compiled() tuple with the run's own copy of the chain arrays (a pick-up writes them)."""
+    cf, chain = compiled
+    return cf, None if chain is None else tuple(np.array(a) for a in chain)
+
+
+def run_inputs(b, states, every: int, rec_t, rec, n_steps: int | None = None) -> tuple:
+    """The records ``run_loop`` takes for built scenario ``b`` (engine/build.py Built) with the
+    modules' initial ``states``, recording into ``rec_t``, ``rec``; ``n_steps`` None: the
+    scenario's own. Every array is this run's own or read-only: the loop borrows them."""
+    cf, chain = _own(b.plant.compiled())
+    mcf, mchain = _own(b.model.compiled())
+    dt = b.scenario.simulation["dt"]
+    return (Arm(cf, chain, b.plant.workspace(), np.array(b.plant.friction), local_array(b.local), b.pickup.copy()),
+            Model(mcf, mchain, np.array(b.model.friction)), b.faults.compiled(dt), b.trajectory,
+            Modules(b.params, states, b.networks.arrays(), b.hw, b.key),
+            Grid(_vector(b.q0), _vector(b.dq0), float(dt), int(b.n_steps if n_steps is None else n_steps),
+                 int(b.ctrl_every), int(every), float(b.scenario.simulation["divergence_limit"])), Record(rec_t, rec))
+
+
+def _vector(x) -> np.ndarray:
+    """A contiguous float vector: one type for the compiled loop whether the initial state was
+    given or taken from the reference (a slice), so that both use one compiled version."""
+    return np.ascontiguousarray(x, dtype=np.float64)
