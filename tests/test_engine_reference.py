@@ -95,3 +95,34 @@ def test_a_fault_acts_from_its_onset_step_and_not_before():
     assert np.array_equal(faulty.dq[:k + 1], healthy.dq[:k + 1])
     assert np.all(faulty.f_a[:k, 0] == 0.0) and np.all(faulty.f_a[k:, 0] == 8.0)
     assert not np.array_equal(faulty.dq[k + 1], healthy.dq[k + 1])
+
+
+_UNCOMPILED = """
+import json
+from dftc.io import scenario
+from dftc.engine import sim
+sc = scenario.shipped("{name}").replace({{"simulation.duration": 0.01,
+                                          "faults": [{{"joint": 1, "onset": 0.005, "expression": "3*sin(20*t) + q"}}]}})
+tr = sim.simulate(sc)
+print(json.dumps({{"q": tr.q.tolist(), "u": tr.u.tolist(), "fa_hat": tr.signals["f_a_hat"].tolist()}}))
+"""
+
+
+def test_the_engine_uncompiled_gives_the_compiled_run():
+    """dftc's own source in plain Python (NUMBA_DISABLE_JIT=1: the arena, the borrowed inputs and
+    the expression stack as Python objects) reproduces the compiled closed form and chain runs."""
+    import json
+    import os
+    import subprocess
+    import sys
+    for name in ("paper_config_a", "paper_config_b"):
+        out = subprocess.run([sys.executable, "-c", _UNCOMPILED.format(name=name)], capture_output=True, text=True,
+                             env=dict(os.environ, NUMBA_DISABLE_JIT="1"), timeout=300)
+        assert out.returncode == 0, out.stderr[-2000:]
+        py = json.loads(out.stdout.splitlines()[-1])
+        sc = scenario.shipped(name).replace({"simulation.duration": 0.01, "faults": [
+            {"joint": 1, "onset": 0.005, "expression": "3*sin(20*t) + q"}]})
+        tr = sim.simulate(sc)
+        assert len(py["q"]) == len(tr.q) == 100
+        for key, got in (("q", tr.q), ("u", tr.u), ("fa_hat", tr.signals["f_a_hat"])):
+            np.testing.assert_allclose(np.array(py[key]), got, rtol=1e-12, atol=1e-12, err_msg=f"{name} {key}")

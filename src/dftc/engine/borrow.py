@@ -9,6 +9,7 @@ for which numba's reference counting is a test against zero and nothing else.
 """
 from __future__ import annotations
 
+from numba import config
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
@@ -33,7 +34,7 @@ def _counted(typ) -> bool:
 
 
 @intrinsic
-def borrowed(typingctx, x):
+def _borrowed(typingctx, x):
     """``x`` with every array in it (nested records too) borrowed: same data, shape and strides,
     no owner. Valid while the caller keeps the arrays alive, as run_loop's caller does."""
     if not (_counted(x) or isinstance(x, (types.Number, types.Boolean, types.NoneType))):
@@ -42,3 +43,11 @@ def borrowed(typingctx, x):
     def codegen(context, builder, signature, args):
         return _borrow(context, builder, signature.args[0], args[0])
     return x(x), codegen
+
+
+def _same(x):
+    """Plain Python (NUMBA_DISABLE_JIT=1): nothing is counted, the arrays themselves."""
+    return x
+
+
+borrowed = _same if config.DISABLE_JIT else _borrowed
