@@ -19,7 +19,7 @@ realism entries (below).
 - mujoco_euler_us_per_step: MuJoCo stepping the same arm (Euler, same dt, a PD torque inside
   MuJoCo, the loop in C through nstep): the physics-engine floor (benchmarks/mujoco_arm.py).
 - joint_step_us_compiled / joint_step_us_python: one joint module's observer + controller step
-  (benchmarks/joint_step_bench.py).
+  (benchmarks/joint_step_bench.py), best of 3 processes of its own (each process's figure kept).
 - batch: 16 scenarios (different faults) side by side on 1 and 2 threads (simulate_many), and one by one.
 - realism: µs per plant step of configuration B and of configuration A's chain form, each ideal
   and with preset = "realistic" on the same dt and control period (1e-4 s, and 1e-3 s), the same
@@ -153,9 +153,17 @@ def uncompiled() -> dict:
             "uncompiled_max_abs_q_difference": float(np.max(np.abs(np.array(r["q"]) - tr.q)))}
 
 
-def joint_step() -> dict:
-    import joint_step_bench
-    return joint_step_bench.measure(repeat=7)
+def joint_step(processes: int = 3) -> dict:
+    """Best of ``processes`` processes of their own: the replay takes about 0.19 or about 0.35 µs
+    per step depending on where a process's arrays land (the same code, the same process history;
+    after a long run in the same process, the slow one), so one process alone says little."""
+    runs = []
+    for _ in range(processes):
+        out = subprocess.run([sys.executable, str(HERE / "joint_step_bench.py"), "--json"], check=True,
+                             capture_output=True, text=True)
+        runs.append(json.loads(out.stdout.splitlines()[-1]))
+    best = min(runs, key=lambda r: r["joint_step_us_compiled"])
+    return {**best, "joint_step_us_compiled_per_process": [r["joint_step_us_compiled"] for r in runs]}
 
 
 def _pure_compute_ceiling(repeat: int = 7) -> float:
@@ -331,6 +339,31 @@ json.dump({"rss_mb": hwm / 1024, "samples": len(tr.t),
 """
 
 
+# the least a process that runs any numba-compiled function holds: numpy, numba, and numba's
+# runtime (its typing and target contexts, LLVM), for one trivial function loaded from a cache
+_NUMBA_FLOOR = """
+import json, sys, tempfile
+import numpy as np
+from numba import njit
+sys.path.insert(0, sys.argv[1])
+from floor_probe import one
+one(np.ones(2))
+hwm = next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM:"))
+json.dump({"rss_mb": hwm / 1024}, sys.stdout)
+"""
+
+
+def _numba_floor() -> float:
+    with tempfile.TemporaryDirectory() as d:
+        Path(d, "floor_probe.py").write_text("from numba import njit\n\n\n@njit(cache=True)\n"
+                                             "def one(x):\n    return x[0] + 1.0\n")
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(d) / "cache"))
+        for _ in range(2):          # the first compiles into the cache; the second loads it, as dftc's runs do
+            out = subprocess.run([sys.executable, "-c", _NUMBA_FLOOR, d], check=True, capture_output=True, text=True,
+                                 env=env)
+        return json.loads(out.stdout)["rss_mb"]
+
+
 def memory() -> dict:
     def run(duration):
         out = subprocess.run([sys.executable, "-c", _MEMORY, str(duration)], check=True, capture_output=True, text=True)
@@ -341,7 +374,8 @@ def memory() -> dict:
     return {"peak_mem_600s_mb": long["rss_mb"], "peak_mem_0.01s_mb": idle["rss_mb"],
             "mem_600s_recorded_samples": long["samples"], "mem_600s_record_period_s": long["record_period"],
             "mem_600s_steps": long["steps"], "mem_600s_completed": long["completed"],
-            "mem_600s_record_buffer_mb": 8 * (len(SIGNALS) * n + 1) * long["samples"] / 2**20}
+            "mem_600s_record_buffer_mb": 8 * (len(SIGNALS) * n + 1) * long["samples"] / 2**20,
+            "peak_mem_numba_floor_mb": _numba_floor()}
 
 
 def scaling() -> dict:
@@ -454,7 +488,8 @@ def readme_block(r: dict) -> str:
         f"- measured back to back (median of pairs, as the speed of this machine drifts): numpy reference / dftc "
         f"{r['numpy_over_dftc_paired_median']:.0f}, dftc / MuJoCo {r['dftc_over_mujoco_euler_paired_median']:.2f};",
         f"- one joint module's observer + controller step: {r['joint_step_us_compiled']:.2f} µs compiled "
-        f"(`joint_step_us_compiled`), {r['joint_step_us_python']:.1f} µs through `JointModule.step` "
+        f"(`joint_step_us_compiled`, best of processes that gave "
+        f"{', '.join(f'{v:.2f}' for v in r['joint_step_us_compiled_per_process'])}), {r['joint_step_us_python']:.1f} µs through `JointModule.step` "
         "(`joint_step_us_python`);",
         f"- a batch of {r['batch_runs']} runs: {r['batch_scenario_steps_per_s']:.3g} scenario-steps per second on "
         f"2 threads, {r['batch_speedup_2cores']:.2f} × the same batch on 1 thread (`batch_speedup_2cores`; a "
@@ -465,7 +500,9 @@ def readme_block(r: dict) -> str:
         "`batch_over_mujoco_rollout`);",
         f"- a 600 s run at dt = 1e-4 s with the default recording peaks at {r['peak_mem_600s_mb']:.0f} MiB resident "
         f"(`peak_mem_600s_mb`); the same process after a 0.01 s run holds {r['peak_mem_0.01s_mb']:.0f} MiB "
-        "(Python, numpy, numba, the compiled code);",
+        "(Python, numpy, numba, the compiled code), and any process that runs one trivial function compiled by "
+        f"numba and loaded from its cache holds {r['peak_mem_numba_floor_mb']:.0f} MiB (`peak_mem_numba_floor_mb`: "
+        "numba's runtime, its typing and target contexts and LLVM);",
         "- where the time goes (`python benchmarks/bench_parts.py`): the loop takes "
         + ", ".join(f"{r['loop_over_floor'][a]:.2f} × ({a})" for a in r["loop_over_floor"])
         + " the floor its math needs (transcendental calls and fused multiply-adds, priced on this machine; "
@@ -658,6 +695,8 @@ def markdown(r: dict) -> str:
         f"| the same process with a 0.01 s run (interpreter, numpy, numba, compiled code) [MiB] | {r['peak_mem_0.01s_mb']:.0f} |",
         f"| 600 s run: recorded samples / record period | {r['mem_600s_recorded_samples']} / {r['mem_600s_record_period_s']:g} s |",
         f"| 600 s run: record buffer, 8 ({len(SIGNALS)} n + 1) N bytes [MiB] | {r['mem_600s_record_buffer_mb']:.1f} |",
+        f"| any process running one trivial numba function from its cache (`peak_mem_numba_floor_mb`) [MiB] | "
+        f"{r['peak_mem_numba_floor_mb']:.0f} |",
         f"| `dftc run paper_config_a` after `make`, new process, empty cache (`first_run_s`) [s] | {r['first_run_s']:.1f} |",
         f"| first process, nothing compiled (`compile_s_first`) [s] | {r['compile_s_first']:.1f} |",
         f"| next process, cache filled (`compile_s_cached`) [s] | {r['compile_s_cached']:.1f} |", "",

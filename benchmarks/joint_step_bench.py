@@ -74,5 +74,10 @@ def measure(duration: float = 2.0, joint: int = 0, repeat: int = 3) -> dict:
 
 
 if __name__ == "__main__":
-    for k, v in measure().items():
-        print(k, v)
+    import json
+    import sys
+    if "--json" in sys.argv:
+        print(json.dumps(measure(repeat=7)))
+    else:
+        for k, v in measure().items():
+            print(k, v)

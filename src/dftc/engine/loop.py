@@ -287,7 +287,7 @@ def _pick_up(chain, local, row):
             local[i, c] = row[14 + 4 * i + c]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _record_sensed(qm, dqm, tau_s, taum, held, rec, r):
     """The sensed signals of a sample as the modules used them, the true output torque (NaN where
     no module reads one) and what the actuators delivered before any fault."""
@@ -333,7 +333,7 @@ def _stopped(js, q, dq, qd, u, held, tau, after_step, t, rec_t, rec, r):
         rec[R_FAHAT, r, i] = js[i, L.FA_HAT]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _record(local, jp, js, q, dq, qd, u, held, tau, net, ddq, rec, r):
     """Store one sample; ``held`` is what the healthy actuator delivers for the command u,
     ``tau`` = held + f_a, ``net`` = tau - F(q, dq) as ``accelerations`` left it for this state,
