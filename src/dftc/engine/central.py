@@ -16,7 +16,6 @@ non-finite command or estimate they give.
 """
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 from dftc.engine import layout as L
@@ -59,19 +58,13 @@ def invert_spd(Minv, A, e, col, M):
 
 
 @njit(cache=True, error_model="numpy")
-def workspace(n):
-    """The arrays the centralized unit keeps between samples and works in:
-    (a0, col, a_prev, dq_prev, res, Minv, M, A)."""
-    return (np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
-            np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)))
-
-
-@njit(cache=True, error_model="numpy")
 def before_modules(plant_cf, plant_chain, work, friction, jp, q, dq, u, qd, dqd, ddqd, Ts, first,
                    oracle, central_ctrl, cw, tau, f_hat, u_ct):
     """At a sample, before the modules step: the model terms at (q, dq), then the oracle's
     estimate ``f_hat`` (``u`` is the torque held since the last sample) and/or the computed
-    torque ``u_ct``. ``cw`` is workspace(n)."""
+    torque ``u_ct``. ``cw`` holds the arrays the centralized unit keeps between samples and works in,
+    (a0, col, a_prev, dq_prev, res, Minv, M, A): five vectors of n and three n x n (engine/loop.py
+    carves them from its arena)."""
     a0, col, a_prev, dq_prev, res, Minv, M, A = cw
     free_motion(plant_cf, plant_chain, work, friction, q, dq, tau, col, a0, Minv)
     invert_spd(Minv, A, res, col, M)

@@ -95,14 +95,13 @@ def run_loop(arm, model, faults, traj, modules, grid, record, arena):
     n = q0.shape[0]
     Ts = dt * ctrl_every
     depth = _depth(hw)
-    nv = _N_VECTORS
     at = _N_VECTORS * n        # the work arrays, carved from ``arena`` (see _arena_size)
     scratch = arena[at:at + _scratch_size(networks)]
     at += scratch.shape[0]
     bases = bases_of(networks, scratch)       # the modules' RBF work rows, one set shared in turn
     (q, dq, u, qd_now, tau, qs, dqs, k1v, k2q, k2v, k3q, k3v, k4q, k4v, armature, qm, dqm, taum, u_then, u_next,
      command, act, held, tau_s, ddq_s, f_oracle, u_ct, dqd_now, ddqd_now, a0, col, a_prev, dq_prev,
-     res) = _vectors(arena, n, nv)
+     res) = _vectors(arena, n)
     sensor_state = arena[at:at + 3 * n].reshape((n, 3))
     at += 3 * n
     hist = arena[at:at + 3 * n * depth].reshape((3, n, depth))
@@ -236,8 +235,8 @@ _N_VECTORS = 34      # the loop's work vectors of n entries (_vectors)
 
 
 @njit(cache=True)
-def _vectors(arena, n, nv):
-    """The first nv * n entries of ``arena`` as 34 vectors of n."""
+def _vectors(arena, n):
+    """The first _N_VECTORS * n entries of ``arena`` as 34 vectors of n."""
     return (arena[0:n], arena[n:2 * n], arena[2 * n:3 * n], arena[3 * n:4 * n], arena[4 * n:5 * n],
             arena[5 * n:6 * n], arena[6 * n:7 * n], arena[7 * n:8 * n], arena[8 * n:9 * n], arena[9 * n:10 * n],
             arena[10 * n:11 * n], arena[11 * n:12 * n], arena[12 * n:13 * n], arena[13 * n:14 * n],

@@ -9,7 +9,7 @@ from dftc.studies.robustness_format import PASS_SHARE, SAME_WITHIN, _change, _co
 def _header(st: _Study) -> list[str]:
     m, p = st.meta, st.meta["plan"]
     mins = m["wall_time_s"] / 60.0
-    threads = "all numba threads" if m["threads"] is None else f"{m['threads']} threads"
+    threads = "as many threads as cores" if m["threads"] is None else f"{m['threads']} threads"
     return [
         "# Robustness: the scheme under the realistic preset",
         "",
