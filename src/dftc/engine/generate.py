@@ -35,7 +35,7 @@ class Loops:
     layout: Layout
     run_loop: object
     joint_step: object
-    joint_step_scalars: object
+    joint_step_packed: object
     sensed_torques: object
     add_fault_torques: object
     source: str
@@ -174,13 +174,13 @@ def loops() -> Loops:
     sensed = _recompile(loop.sensed_torques, {"_derivative": deriv}, key)
     step = _recompile(joint.joint_step, {"observe": d["observe"], "observe_update": d["observe_update"],
                                           "control": d["control"]}, key)
-    scalars = _recompile(joint.joint_step_scalars, {"joint_step": step}, key)
     # without numba's reference counting (about twice as fast) unless a component step needs it
     counted = any(_allocates(c) for c in modular)
+    packed = _recompile(joint.joint_step_packed, {"joint_step": step}, key, _nrt=counted)
     run = _recompile(loop.run_loop, {"joint_step": step, "_derivative": deriv, "sensed_torques": sensed}, key,
                      _nrt=counted)
     run = _recompile(loop.run_borrowed, {"run_loop": run}, key)
-    made = Loops(key, lay, run, step, scalars, sensed, add, src)
+    made = Loops(key, lay, run, step, packed, sensed, add, src)
     _made[key] = made
     return made
 

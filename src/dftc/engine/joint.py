@@ -85,9 +85,28 @@ def joint_step(p, x, inputs, networks, b, Ts):
     return u
 
 
-@njit(cache=True)
-def joint_step_scalars(p, x, q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given, u_then, networks, b, Ts):
-    """``joint_step`` with the joint's signals as numbers (no sensor lag): what JointModule.step
-    calls from Python, where building the JointInputs record would cost more than the step."""
-    return joint_step(p, x, JointInputs(q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given, u_then, np.nan), networks,
-                      b, Ts)
+# the layout of a module packed in one array (JointModule): where each block starts and ends in
+# ``buf``, the RBF centres' input counts, and whether g is f's q axis
+(PK_P, PK_X, PK_S, PK_FQ, PK_FDQ, PK_BF, PK_CG, PK_BG, PK_CPO, PK_BPO, PK_CPC, PK_BPC) = range(0, 24, 2)
+PK_CG_D, PK_CPO_D, PK_CPC_D, PK_G_ON_F = 24, 25, 26, 27
+PK_LEN = 28
+
+
+@njit(cache=True, nogil=True)
+def joint_step_packed(buf, meta, q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given, Ts):
+    """``joint_step`` for one module packed in ``buf`` (its parameter row, state row, RBF work rows
+    and networks, at the offsets ``meta`` gives; no sensor lag): what JointModule.step calls from
+    Python, where handing over two arrays costs far less than the records' twenty."""
+    p = buf[meta[PK_P]:meta[PK_P + 1]]
+    x = buf[meta[PK_X]:meta[PK_X + 1]]
+    cg = buf[meta[PK_CG]:meta[PK_CG + 1]]
+    cpo = buf[meta[PK_CPO]:meta[PK_CPO + 1]]
+    cpc = buf[meta[PK_CPC]:meta[PK_CPC + 1]]
+    networks = (buf[meta[PK_FQ]:meta[PK_FQ + 1]], buf[meta[PK_FDQ]:meta[PK_FDQ + 1]], buf[meta[PK_BF]:meta[PK_BF + 1]],
+                cg.reshape((cg.shape[0] // meta[PK_CG_D], meta[PK_CG_D])), buf[meta[PK_BG]:meta[PK_BG + 1]],
+                cpo.reshape((cpo.shape[0] // meta[PK_CPO_D], meta[PK_CPO_D])), buf[meta[PK_BPO]:meta[PK_BPO + 1]],
+                cpc.reshape((cpc.shape[0] // meta[PK_CPC_D], meta[PK_CPC_D])), buf[meta[PK_BPC]:meta[PK_BPC + 1]],
+                meta[PK_G_ON_F] != 0)
+    b = bases_of(networks, buf[meta[PK_S]:meta[PK_S + 1]])
+    return joint_step(p, x, JointInputs(q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given, x[L.U], np.nan), networks, b,
+                      Ts)

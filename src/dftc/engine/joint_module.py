@@ -6,7 +6,7 @@ import numpy as np
 from dftc.components import registry
 from dftc.engine import layout as L
 from dftc.engine.generate import loops
-from dftc.engine.joint import bases_of
+from dftc.engine import joint as J
 from dftc.engine.networks import Networks
 
 
@@ -31,14 +31,12 @@ class JointModule:
     """
 
     def __init__(self, params: np.ndarray, networks: Networks, Ts: float):
-        self.params = np.ascontiguousarray(params, dtype=np.float64)
         self.networks = networks
         self.Ts = float(Ts)
-        self._arrays = networks.arrays()
         self._loops = loops()
-        self.state = np.zeros(networks.state_width)
-        self._scratch = np.zeros(networks.scratch_width)
-        self._bases = bases_of(self._arrays, self._scratch)
+        self._buf, self._meta = _pack(np.ascontiguousarray(params, dtype=np.float64), networks)
+        self.params = self._buf[self._meta[J.PK_P]:self._meta[J.PK_P + 1]]     # views of the packed module
+        self.state = self._buf[self._meta[J.PK_X]:self._meta[J.PK_X + 1]]
         obs = registry.components("observer")[int(self.params[L.OBS_LEVEL])]
         ctrl = registry.components("controller")[int(self.params[L.CTRL_KIND])]
         needs = (obs.needs_torque_sensor, obs.centre == "fault", ctrl.centre == "torque")
@@ -61,11 +59,26 @@ class JointModule:
             raise ValueError("JointModule.step: this module's observer level or controller needs "
                              + ", ".join(w for w, need in zip(("tau_s", "fa_given", "u_given"), self._needs) if need)
                              + " at every step")
-        return self._loops.joint_step_scalars(self.params, self.state, float(q), float(dq), float(qd), float(dqd),
-                                              float(ddqd), float(tau_s or 0.0), float(fa_given or 0.0),
-                                              float(u_given or 0.0), float(self.state[L.U]), self._arrays,
-                                              self._bases, self.Ts)
+        return self._loops.joint_step_packed(self._buf, self._meta, float(q), float(dq), float(qd), float(dqd),
+                                             float(ddqd), float(tau_s or 0.0), float(fa_given or 0.0),
+                                             float(u_given or 0.0), self.Ts)
 
     @property
     def fault_estimate(self) -> float:
         return float(self.state[L.FA_HAT])
+
+
+def _pack(params: np.ndarray, networks: Networks) -> tuple[np.ndarray, np.ndarray]:
+    """The module in one array (its parameter row, a zero state row, the RBF work rows, then the
+    networks) and the offsets joint.joint_step_packed reads it by."""
+    fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f = networks.arrays()
+    blocks = [params, np.zeros(networks.state_width), np.zeros(networks.scratch_width), fq, fdq, bf, cg, bg, cpo,
+              bpo, cpc, bpc]
+    meta = np.zeros(J.PK_LEN, dtype=np.int64)
+    at = 0
+    for k, a in enumerate(blocks):
+        meta[2 * k], meta[2 * k + 1] = at, at + a.size
+        at += a.size
+    meta[J.PK_CG_D], meta[J.PK_CPO_D], meta[J.PK_CPC_D] = cg.shape[1], cpo.shape[1], cpc.shape[1]
+    meta[J.PK_G_ON_F] = int(bool(g_on_f))
+    return np.concatenate([np.ascontiguousarray(a, dtype=np.float64).ravel() for a in blocks]), meta
