@@ -155,8 +155,9 @@ def uncompiled() -> dict:
 
 def joint_step(processes: int = 3) -> dict:
     """Best of ``processes`` processes of their own: the replay takes about 0.19 or about 0.35 µs
-    per step depending on where a process's arrays land (the same code, the same process history;
-    after a long run in the same process, the slow one), so one process alone says little."""
+    per step by process (the same code and inputs; the slow one also after a long run in the same
+    process; not the replayed signals' alignment, which a single block for them did not change),
+    so one process alone says little and each process's figure is kept."""
     runs = []
     for _ in range(processes):
         out = subprocess.run([sys.executable, str(HERE / "joint_step_bench.py"), "--json"], check=True,
