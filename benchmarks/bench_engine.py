@@ -416,7 +416,8 @@ def compile_times() -> dict:
 
 
 # batch_scenario_steps_per_s of the engine before the loop ran without reference counting (one
-# parallel kernel over the runs), on the machine of benchmarks/results.json then (2-core Xeon)
+# parallel kernel over the runs), on this project's 2-core Xeon: `git show
+# a6dedd9:benchmarks/results.json` (that engine's make bench); a figure of that machine only
 BATCH_BEFORE = 1.215e6
 
 GOALS = [("numpy_over_dftc_paired_median", ">=", 200.0), ("dftc_over_mujoco_euler_paired_median", "<=", 0.5),
@@ -496,7 +497,7 @@ def readme_block(r: dict) -> str:
         f"2 threads, {r['batch_speedup_2cores']:.2f} × the same batch on 1 thread (`batch_speedup_2cores`; a "
         f"compute-only kernel gains {r['machine_speedup_2cores_pure_compute']:.2f} here), bit-identical to single runs; "
         f"{r['batch_over_before']:.2f} × the {BATCH_BEFORE:.3g} of the engine before its loop ran without reference "
-        f"counting (`batch_over_before`), {r['batch_over_mujoco_rollout']:.2f} × MuJoCo's own batch stepper "
+        f"counting (`batch_over_before`; `git show a6dedd9:benchmarks/results.json`), {r['batch_over_mujoco_rollout']:.2f} × MuJoCo's own batch stepper "
         f"`mujoco.rollout` on the same arm, runs and threads ({r['mujoco_rollout_scenario_steps_per_s']:.3g}, "
         "`batch_over_mujoco_rollout`);",
         f"- a 600 s run at dt = 1e-4 s with the default recording peaks at {r['peak_mem_600s_mb']:.0f} MiB resident "
@@ -670,7 +671,7 @@ def markdown(r: dict) -> str:
         f"gains {r['machine_speedup_2cores_pure_compute']:.2f} from the second core on this machine, measured the "
         "same way.", "",
         f"Against the engine before its loop ran without reference counting ({BATCH_BEFORE:.3g} scenario-steps per "
-        f"second on this machine): {r['batch_over_before']:.2f} ×. MuJoCo's own multi-threaded batch stepper "
+        f"second on this project's machine, `git show a6dedd9:benchmarks/results.json`): {r['batch_over_before']:.2f} ×. MuJoCo's own multi-threaded batch stepper "
         f"(`mujoco.rollout`, Euler, the same arm, runs and threads, every state kept): "
         f"{r['mujoco_rollout_scenario_steps_per_s']:.3g} scenario-steps per second; dftc / MuJoCo "
         f"{r['batch_over_mujoco_rollout']:.2f}.", "",

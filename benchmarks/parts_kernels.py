@@ -2,7 +2,6 @@
 compiles one as run_loop is compiled and wraps it in an entry that calls it on borrowed inputs."""
 from __future__ import annotations
 
-import types
 
 import numpy as np
 from numba import njit
@@ -10,15 +9,14 @@ from numba import njit
 from dftc.components import registry
 from dftc.components.faults import add_fault_torques
 from dftc.components.local_model import f_nominal
-from dftc.components.rbf import rbf_eval, rbf_eval_grid2
 from dftc.components.signals import JointSignals
 from dftc.engine import hardware as H
 from dftc.engine import layout as L
 from dftc.engine import loop as engine_loop
 from dftc.engine.borrow import borrowed
-from dftc.engine.generate import loops
+from dftc.engine.generate import recompile, loops
 from dftc.engine.inputs import JointInputs
-from dftc.engine.joint import bases_of, joint_step
+from dftc.engine.joint import bases_of, fill_bases, joint_step
 from dftc.engine.loop import _FINITE_MAX, _record, _record_sensed
 from dftc.engine.trajectory import reference
 from dftc.robot.plant import accelerations, plant_friction
@@ -85,15 +83,12 @@ def _references_loop(terms, counts, offsets, t, out, passes):
 @njit
 def _local_model_loop(p, networks, scratch, q, dq, model, passes):
     """The RBF bases and, with ``model``, f_i."""
-    fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis = networks
     b = bases_of(networks, scratch)
     m = p[L.MODEL_START:L.MODEL_END]
     acc = 0.0
     for _ in range(passes):
         for k in range(q.shape[0]):
-            rbf_eval_grid2(fq, fdq, bf, q[k], dq[k], b.sig_f, b.sig_g, g_on_f_axis)
-            if not g_on_f_axis:
-                rbf_eval(cg, bg, q[k], 0.0, b.sig_g)
+            fill_bases(networks, b, q[k], dq[k])
             acc += b.sig_f[0]
             if model:
                 acc += f_nominal(m, q[k], dq[k])
@@ -118,7 +113,6 @@ def _no_update(p, x, w, s, m, b, u, Ts):
 def _observer_loop(p, x, networks, scratch, q, dq, qd, dqd, ddqd, u, blocks, Ts, passes):
     """The RBF bases, f_i and one observer's estimate and update, called as the module's dispatch
     calls them (its blocks of the rows); the update sees the recorded command."""
-    fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis = networks
     p0, p1, s0, s1, w0, w1 = blocks
     b = bases_of(networks, scratch)
     m = p[L.MODEL_START:L.MODEL_END]
@@ -126,9 +120,7 @@ def _observer_loop(p, x, networks, scratch, q, dq, qd, dqd, ddqd, u, blocks, Ts,
     for _ in range(passes):
         u_then = 0.0
         for k in range(q.shape[0]):
-            rbf_eval_grid2(fq, fdq, bf, q[k], dq[k], b.sig_f, b.sig_g, g_on_f_axis)
-            if not g_on_f_axis:
-                rbf_eval(cg, bg, q[k], 0.0, b.sig_g)
+            fill_bases(networks, b, q[k], dq[k])
             f_nom = f_nominal(m, q[k], dq[k])
             s = JointSignals(q[k], dq[k], qd[k], dqd[k], ddqd[k], np.nan, 0.0, u_then, x[L.FA_HAT], np.nan, f_nom)
             fa = _observer_step(p[p0:p1], x[s0:s1], x[w0:w1], s, m, b, Ts)
@@ -142,7 +134,6 @@ def _observer_loop(p, x, networks, scratch, q, dq, qd, dqd, ddqd, u, blocks, Ts,
 @njit
 def _controller_loop(p, x, networks, scratch, q, dq, qd, dqd, ddqd, u, fa_hat, blocks, Ts, passes):
     """The RBF bases, f_i and the controller's step with the recorded fault estimate."""
-    fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis = networks
     p0, p1, s0, s1, w0, w1 = blocks
     b = bases_of(networks, scratch)
     m = p[L.MODEL_START:L.MODEL_END]
@@ -150,9 +141,7 @@ def _controller_loop(p, x, networks, scratch, q, dq, qd, dqd, ddqd, u, fa_hat, b
     for _ in range(passes):
         u_then = 0.0
         for k in range(q.shape[0]):
-            rbf_eval_grid2(fq, fdq, bf, q[k], dq[k], b.sig_f, b.sig_g, g_on_f_axis)
-            if not g_on_f_axis:
-                rbf_eval(cg, bg, q[k], 0.0, b.sig_g)
+            fill_bases(networks, b, q[k], dq[k])
             f_nom = f_nominal(m, q[k], dq[k])
             s = JointSignals(q[k], dq[k], qd[k], dqd[k], ddqd[k], np.nan, 0.0, u_then, x[L.FA_HAT], fa_hat[k], f_nom)
             acc += _controller_step(p[p0:p1], x[s0:s1], x[w0:w1], s, m, b, Ts)
@@ -291,18 +280,6 @@ def _entry(args):
     return _timed(*borrowed(args))
 
 
-def _copy(dispatcher, replace: dict, tag: str, options: dict):
-    """A numba function of this file compiled anew with ``options``, its globals named in
-    ``replace`` swapped, cached under its name and ``tag``."""
-    py = getattr(dispatcher, "py_func", dispatcher)       # NUMBA_DISABLE_JIT: the function itself
-    g = dict(py.__globals__)
-    g.update(replace)
-    f = types.FunctionType(py.__code__, g, py.__name__, py.__defaults__, py.__closure__)
-    f.__qualname__ = f"{py.__qualname__}_{tag}"
-    f.__module__ = py.__module__
-    return njit(cache=True, **options)(f)
-
-
 def _options(dispatcher) -> dict:
     options = getattr(dispatcher, "targetoptions", {})
     return {k: v for k, v in options.items() if k not in ("nopython", "boundscheck", "inline")}
@@ -318,8 +295,8 @@ def _compile(kernel, tag: str, replace: dict | None = None) -> tuple:
     py = getattr(kernel, "py_func", kernel)
     outer = made.run_loop            # run_borrowed, calling the registered set's run_loop
     run_loop = getattr(outer, "py_func", outer).__globals__.get("run_loop", engine_loop.run_loop)
-    inner = _copy(kernel, {k: v for k, v in names.items() if k in py.__globals__}, tag, _options(run_loop))
-    entry = _copy(_entry, {"_timed": inner}, f"{py.__name__}_{tag}", _options(outer))
+    inner = recompile(kernel, {k: v for k, v in names.items() if k in py.__globals__}, tag, **_options(run_loop))
+    entry = recompile(_entry, {"_timed": inner}, f"{py.__name__}_{tag}", **_options(outer))
     return inner, entry
 
 

@@ -75,43 +75,9 @@ def _load(ref: str):
 
 
 def _run(args) -> int:
-    from dftc.engine.batch import BatchError, simulate_many
-    from dftc.studies.outputs import write_run
-    from dftc.engine.sim import simulate
-    scenarios = [_load(ref) for ref in args.scenario]
-    names = [sc.name for sc in scenarios]
-    for k, name in enumerate(names):
-        if name in names[:k]:
-            raise BatchError(f"scenario[{k}].name: {name!r} is used twice; each run needs its own output folder")
-    from dftc.studies.outputs import prepare_output
-    from dftc.studies.reproduce import fault_free_runs
-    calibrated = [sc for sc in scenarios if sc.faults and not args.no_detection]
-    twins = [tw for sc in calibrated for tw in fault_free_runs(sc)]
-    runs = scenarios + twins
-    prepare_output(args.out, names)
-    if len(scenarios) == 1:       # one file: its own timing, then its twin
-        traces = [simulate(r) for r in runs]
-    else:
-        traces = simulate_many(runs, args.threads)
-    twin_of, at = {}, len(scenarios)
-    for sc in calibrated:
-        k = sc.fdi["calibration_runs"]
-        twin_of[sc.name], at = traces[at:at + k], at + k
-    code = 0
-    for sc, tr in zip(scenarios, traces):
-        m = write_run(tr, args.out, figures=not args.no_figures, fault_free=twin_of.get(sc.name), fdi_settings=sc.fdi)
-        print(f"{sc.name}: {m['simulated_time']:g} s simulated in {m['wall_time_s']:.2f} s -> "
-              f"{Path(args.out) / sc.name}")
-        if not tr.completed:
-            print(f"dftc: {sc.name}: {tr.message}", file=sys.stderr)
-            code = EXIT_DIVERGED
-    if len(scenarios) > 1:
-        print(f"batch of {len(traces)} runs ({len(twins)} fault-free twins for detection) in "
-              f"{sum(t.wall_time_s for t in traces):.2f} s")
-    elif twins:
-        what = "its fault-free twin" if len(twins) == 1 else f"its {len(twins)} fault-free runs"
-        print(f"{what} (detection thresholds) ran in {sum(t.wall_time_s for t in traces[1:]):.2f} s")
-    return code
+    from dftc.cli_run import run_scenarios
+    return run_scenarios([_load(ref) for ref in args.scenario], args.out, args.threads,
+                         figures=not args.no_figures, detection=not args.no_detection)
 
 
 def _compare(args) -> int:

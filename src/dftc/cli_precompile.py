@@ -23,17 +23,13 @@ DURATION = 0.02      # s: long enough for a sample, a recorded sample and the fa
 
 
 def warm(name: str, out: Path) -> None:
-    """Run a short variant of shipped scenario ``name`` as ``dftc run`` would, into ``out``."""
-    from dftc.engine.sim import simulate
+    """Run a short variant of shipped scenario ``name`` as ``dftc run`` does, into ``out``."""
+    from dftc.cli_run import run_scenarios
     from dftc.io.scenario import shipped
-    from dftc.studies.outputs import prepare_output, write_run
-    from dftc.studies.reproduce import fault_free_runs
     sc = shipped(name)
     sc = sc.replace({"simulation.duration": DURATION,
                      "faults": [dict(f, onset=DURATION / 2) for f in sc.to_dict()["faults"]]})
-    prepare_output(out, [sc.name])
-    twins = [simulate(tw) for tw in fault_free_runs(sc)]
-    write_run(simulate(sc), out, figures=True, fault_free=twins, fdi_settings=sc.fdi)
+    run_scenarios([sc], out, log=lambda line: None)
 
 
 class PrecompileError(RuntimeError):

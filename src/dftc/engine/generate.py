@@ -102,7 +102,7 @@ def dispatch_source(lay: Layout, faults) -> tuple[str, dict]:
     return "\n".join(lines) + "\n", names
 
 
-def _recompile(dispatcher, replace: dict, tag: str | None, **override):
+def recompile(dispatcher, replace: dict, tag: str | None, **override):
     """A copy of a numba function whose globals named in ``replace`` are swapped; cached under
     ``<qualname>_<tag>`` when ``tag`` is given (else not cached: it is inlined into one that is).
     With NUMBA_DISABLE_JIT the copy is the plain Python function."""
@@ -169,17 +169,17 @@ def loops() -> Loops:
     inline = {"inline": "always"}
     d = {n: njit(**inline)(space[n]) for n in ("observe", "observe_update", "control")}
     d["fault_torque"] = njit(space["fault_torque"])     # called from every RK4 stage: compiled once
-    add = _recompile(faults_mod.add_fault_torques, {"fault_torque": d["fault_torque"]}, None)
-    deriv = _recompile(loop._derivative, {"add_fault_torques": add}, None)
-    sensed = _recompile(loop.sensed_torques, {"_derivative": deriv}, key)
-    step = _recompile(joint.joint_step, {"observe": d["observe"], "observe_update": d["observe_update"],
+    add = recompile(faults_mod.add_fault_torques, {"fault_torque": d["fault_torque"]}, None)
+    deriv = recompile(loop._derivative, {"add_fault_torques": add}, None)
+    sensed = recompile(loop.sensed_torques, {"_derivative": deriv}, key)
+    step = recompile(joint.joint_step, {"observe": d["observe"], "observe_update": d["observe_update"],
                                           "control": d["control"]}, key)
     # without numba's reference counting (about twice as fast) unless a component step needs it
     counted = any(_allocates(c) for c in modular)
-    packed = _recompile(joint.joint_step_packed, {"joint_step": step}, key, _nrt=counted)
-    run = _recompile(loop.run_loop, {"joint_step": step, "_derivative": deriv, "sensed_torques": sensed}, key,
+    packed = recompile(joint.joint_step_packed, {"joint_step": step}, key, _nrt=counted)
+    run = recompile(loop.run_loop, {"joint_step": step, "_derivative": deriv, "sensed_torques": sensed}, key,
                      _nrt=counted)
-    run = _recompile(loop.run_borrowed, {"run_loop": run}, key)
+    run = recompile(loop.run_borrowed, {"run_loop": run}, key)
     made = Loops(key, lay, run, step, packed, sensed, add, src)
     _made[key] = made
     return made
@@ -203,4 +203,4 @@ def specialize(dispatcher):
     names = {"joint_step": made.joint_step, "run_loop": made.run_loop,
              "add_fault_torques": made.add_fault_torques, "sensed_torques": made.sensed_torques}
     g = dispatcher.py_func.__globals__
-    return _recompile(dispatcher, {k: v for k, v in names.items() if k in g}, made.key)
+    return recompile(dispatcher, {k: v for k, v in names.items() if k in g}, made.key)

@@ -46,6 +46,16 @@ def bases_of(networks, scratch):
 
 
 @njit(cache=True, inline="always")
+def fill_bases(networks, b, q, dq):
+    """The f and g networks' bases at the joint's (q, dq) into ``b`` (Eqs 13, 14): g from f's q
+    axis when it is one, else evaluated itself."""
+    fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis = networks
+    rbf_eval_grid2(fq, fdq, bf, q, dq, b.sig_f, b.sig_g, g_on_f_axis)
+    if not g_on_f_axis:
+        rbf_eval(cg, bg, q, 0.0, b.sig_g)
+
+
+@njit(cache=True, inline="always")
 def joint_step(p, x, inputs, networks, b, Ts):
     """One sample of joint i: fault estimate -> torque, limited to the module's torque limit ->
     observer update (the observer sees the torque actually commanded).
@@ -60,16 +70,13 @@ def joint_step(p, x, inputs, networks, b, Ts):
     now). Returns the torque command u_i to hold until the next sample.
     """
     q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given, u_then, u_next = inputs
-    fq, fdq, bf, cg, bg, cpo, bpo, cpc, bpc, g_on_f_axis = networks
     fa_last = x[L.FA_HAT]
     x[L.U] = u_then
     kf = b.sig_f.shape[0]
     kg = b.sig_g.shape[0]
     kpo = b.sig_po.shape[0]
     kpc = b.sig_pc.shape[0]
-    rbf_eval_grid2(fq, fdq, bf, q, dq, b.sig_f, b.sig_g, g_on_f_axis)
-    if not g_on_f_axis:
-        rbf_eval(cg, bg, q, 0.0, b.sig_g)
+    fill_bases(networks, b, q, dq)
     m = p[L.MODEL_START:L.MODEL_END]
     f_nom = f_nominal(m, q, dq)
     s = JointSignals(q, dq, qd, dqd, ddqd, tau_s, fa_given, u_then, fa_last, np.nan, f_nom)
