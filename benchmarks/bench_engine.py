@@ -6,8 +6,9 @@ on this machine; every ratio compares numbers from this run. All closed-loop fig
 configuration A (plant + 2 observers + 2 controllers) at dt = control period = 1e-4 s, except the
 realism entries (below).
 
-- dftc_us_per_step: the compiled engine, a 20 s run, best of 7, wall time per plant step
-  (interleaved with the MuJoCo runs).
+- dftc_us_per_step: the compiled engine, a 20 s run, wall time per plant step, best of the runs
+  back to back with MuJoCo's (pairs for 30 s of wall time, benchmarks/window.py); the pairs' median
+  ratio overall and in the machine's fast state (dftc_over_mujoco_euler_*).
 - numpy_us_per_step: the same loop written with numpy arrays (benchmarks/reference_numpy.py);
   python_scalar_us_per_step: written with math scalars (benchmarks/reference_loop.py);
   uncompiled_us_per_step: dftc's own source with NUMBA_DISABLE_JIT=1, in a subprocess.
@@ -19,8 +20,10 @@ realism entries (below).
 - mujoco_euler_us_per_step: MuJoCo stepping the same arm (Euler, same dt, a PD torque inside
   MuJoCo, the loop in C through nstep): the physics-engine floor (benchmarks/mujoco_arm.py).
 - joint_step_us_compiled / joint_step_us_python: one joint module's observer + controller step
-  (benchmarks/joint_step_bench.py), best of 3 processes of its own (each process's figure kept).
-- batch: 16 scenarios (different faults) side by side on 1 and 2 threads (simulate_many), and one by one.
+  (benchmarks/joint_step_bench.py), best of 3 processes of its own, each replaying for 4 s
+  (each process's figure kept).
+- batch: 16 scenarios (different faults) side by side on 1 and 2 threads (simulate_many), one by one,
+  and mujoco.rollout of 16 runs, in rounds for 15 s of wall time (best of each, medians of the rounds).
 - realism: µs per plant step of configuration B and of configuration A's chain form, each ideal
   and with preset = "realistic" on the same dt and control period (1e-4 s, and 1e-3 s), the same
   gains and faults, interleaved, best of 9 each; realistic / ideal best over best and as the
@@ -79,22 +82,29 @@ def _best(fn, repeat=3):
     return best, out
 
 
-def closed_loop(repeat: int = 7) -> dict:
-    """dftc's 20 s run and MuJoCo's 20 s of steps, interleaved, best of ``repeat`` each: on a
-    shared machine the speed drifts, and interleaving exposes both to the same drift."""
+def closed_loop(seconds: float = 30.0) -> dict:
+    """dftc's 20 s run and MuJoCo's 20 s of steps back to back, in pairs for ``seconds`` of wall
+    time (benchmarks/window.py): each pair sees one state of the machine. The best of each, the
+    median of the pairs' ratios, and that median over the pairs run in the fast state (MuJoCo's
+    step within 10 % of its best), with the share of pairs that ran in it."""
     import mujoco_arm
+    from window import repeat_within
     sc = scenario.shipped("paper_config_a")
     sim.simulate(sc.replace({"simulation.duration": 0.01, "faults": []}))
-    best, best_mj, ratios = np.inf, np.inf, []
-    for _ in range(repeat):
+
+    def pair():
         tr = sim.simulate(sc)
-        mj = mujoco_arm.us_per_step(20.0, repeat=1)
-        best = min(best, tr.wall_time_s / tr.steps)
-        best_mj = min(best_mj, mj)
-        ratios.append(tr.wall_time_s / tr.steps * 1e6 / mj)
+        return tr.wall_time_s / tr.steps * 1e6, mujoco_arm.us_per_step(20.0, repeat=1)
+    d, m = np.array(repeat_within(pair, seconds, at_least=7)).T
+    fast = m <= 1.1 * m.min()
     chk = mujoco_arm.check_dynamics()
-    return {"dftc_us_per_step": best * 1e6, "dftc_real_time_factor": 1e-4 / best,
-            "mujoco_euler_us_per_step": best_mj, "dftc_over_mujoco_euler_paired_median": float(np.median(ratios)),
+    return {"dftc_us_per_step": float(d.min()), "dftc_real_time_factor": 1e2 / float(d.min()),
+            "mujoco_euler_us_per_step": float(m.min()),
+            "dftc_over_mujoco_euler_paired_median": float(np.median(d / m)),
+            "dftc_over_mujoco_euler_fast_state_paired_median": float(np.median(d[fast] / m[fast])),
+            "dftc_over_mujoco_euler_slow_state_paired_median":
+                float(np.median(d[~fast] / m[~fast])) if (~fast).any() else None,
+            "closed_loop_pairs": int(d.size), "closed_loop_fast_state_share": float(fast.mean()),
             "mujoco_mass_matrix_rel_difference": chk["mass_matrix_rel"],
             "mujoco_bias_rel_difference": chk["bias_rel"]}
 
@@ -154,10 +164,9 @@ def uncompiled() -> dict:
 
 
 def joint_step(processes: int = 3) -> dict:
-    """Best of ``processes`` processes of their own: the replay takes about 0.19 or about 0.35 µs
-    per step by process (the same code and inputs; the slow one also after a long run in the same
-    process; not the replayed signals' alignment, which a single block for them did not change),
-    so one process alone says little and each process's figure is kept."""
+    """Best of ``processes`` processes of their own, each replaying for a window of wall time
+    (benchmarks/window.py): the replay takes about 0.19 or about 0.35 µs per step with the state of
+    the machine, which one process can see switch from one to the other after some seconds."""
     runs = []
     for _ in range(processes):
         out = subprocess.run([sys.executable, str(HERE / "joint_step_bench.py"), "--json"], check=True,
@@ -201,8 +210,14 @@ def _pure_compute_ceiling(repeat: int = 7) -> float:
     return float(np.median(ratios))
 
 
-def batch(n_runs: int = 16, duration: float = 2.0, repeat: int = 7) -> dict:
+def batch(n_runs: int = 16, duration: float = 2.0, seconds: float = 15.0) -> dict:
+    """Rounds for ``seconds`` of wall time (at least 7; benchmarks/window.py) of: the runs one by one,
+    simulate_many on 1 and on 2 threads, and ``mujoco.rollout`` of as many runs on 2 threads; the
+    best of each, and the medians of each round's ratios, over all rounds and over those run in the
+    machine's fast state (MuJoCo's rate within 10 % of its best)."""
+    import mujoco_arm
     from dftc.engine.batch import simulate_many
+    from window import repeat_within
     base = scenario.shipped("paper_config_a").to_dict()
     exprs = ["8", "3*sin(20*t)", "min(20*tau, 6)", "0.5*dq", "-5", "4*cos(5*t)", "2 + sin(q)", "8*exp(-tau)"]
     scs = []
@@ -213,39 +228,36 @@ def batch(n_runs: int = 16, duration: float = 2.0, repeat: int = 7) -> dict:
         raw["faults"][0].update(onset=0.5 + 0.09 * k, expression=exprs[k % len(exprs)])
         scs.append(scenario.from_dict(raw))
     singles = [sim.simulate(sc) for sc in scs]
-    serial = np.inf
-    walls = {1: np.inf, 2: np.inf}
-    identical = True
-    ratios = []
-    for _ in range(repeat):                  # one by one, 1 and 2 threads interleaved, best of each
-        serial = min(serial, sum(sim.simulate(sc).wall_time_s for sc in scs))
-        pair = {}
+    identical = [True]
+
+    def round_(rollout):
+        serial = sum(sim.simulate(sc).wall_time_s for sc in scs)
+        walls = []
         for threads in (1, 2):
             trs = simulate_many(scs, threads=threads)
-            pair[threads] = sum(t.wall_time_s for t in trs)
-            walls[threads] = min(walls[threads], pair[threads])
-            identical &= all(np.array_equal(a.signals[k], b.signals[k], equal_nan=True)   # tau_s: NaN unread
-                             for a, b in zip(trs, singles) for k in a.signals)
-        ratios.append(pair[1] / pair[2])
+            walls.append(sum(t.wall_time_s for t in trs))
+            identical[0] &= all(np.array_equal(a.signals[k], b.signals[k], equal_nan=True)   # tau_s: NaN unread
+                                for a, b in zip(trs, singles) for k in a.signals)
+        return serial, walls[0], walls[1], rollout()
+    with mujoco_arm.rollouts(n_runs, duration, threads=2) as rollout:
+        serial, one, two, mj = np.array(repeat_within(lambda: round_(rollout), seconds, at_least=7)).T
     steps = n_runs * singles[0].steps
-    return {"batch_runs": n_runs, "batch_run_duration_s": duration,
-            "batch_bit_identical_to_single_runs": bool(identical),
-            "batch_wall_s_1thread": walls[1], "batch_wall_s_2threads": walls[2],
-            "one_by_one_wall_s": serial,
-            "batch_scenario_steps_per_s": steps / walls[2],
-            "batch_speedup_2cores": float(np.median(ratios)),
-            "batch_speedup_2cores_best_over_best": walls[1] / walls[2],
-            "batch_speedup_over_one_by_one": serial / walls[2],
+    rate = steps / two.min()
+    fast = mj >= mj.max() / 1.1          # the rounds in the machine's fast state: MuJoCo within 10 % of its best
+    return {"batch_runs": n_runs, "batch_run_duration_s": duration, "batch_rounds": int(two.size),
+            "batch_bit_identical_to_single_runs": bool(identical[0]),
+            "batch_wall_s_1thread": float(one.min()), "batch_wall_s_2threads": float(two.min()),
+            "one_by_one_wall_s": float(serial.min()),
+            "batch_scenario_steps_per_s": rate,
+            "batch_speedup_2cores": float(np.median(one / two)),
+            "batch_speedup_2cores_fast_state": float(np.median((one / two)[fast])),
+            "batch_fast_state_share": float(fast.mean()),
+            "batch_speedup_2cores_best_over_best": float(one.min() / two.min()),
+            "batch_speedup_over_one_by_one": float(serial.min() / two.min()),
             "machine_speedup_2cores_pure_compute": _pure_compute_ceiling(),
-            "batch_over_before": steps / walls[2] / BATCH_BEFORE,
-            **_rollout(steps / walls[2], n_runs, duration)}
-
-
-def _rollout(dftc_rate: float, n_runs: int, duration: float) -> dict:
-    """MuJoCo's own batch stepper on the same arm, runs and threads (benchmarks/mujoco_arm.py)."""
-    import mujoco_arm
-    rate = mujoco_arm.rollout_steps_per_s(n_runs, duration, threads=2)
-    return {"mujoco_rollout_scenario_steps_per_s": rate, "batch_over_mujoco_rollout": dftc_rate / rate}
+            "batch_over_before": rate / BATCH_BEFORE,
+            "mujoco_rollout_scenario_steps_per_s": float(mj.max()), "batch_over_mujoco_rollout": rate / float(mj.max()),
+            "batch_over_mujoco_rollout_paired_median": float(np.median(steps / two / mj))}
 
 
 # the realism layer's cost: the same arm and time grid, ideal and with every realistic table
@@ -488,18 +500,26 @@ def readme_block(r: dict) -> str:
     lines += [
         "",
         f"- measured back to back (median of pairs, as the speed of this machine drifts): numpy reference / dftc "
-        f"{r['numpy_over_dftc_paired_median']:.0f}, dftc / MuJoCo {r['dftc_over_mujoco_euler_paired_median']:.2f};",
+        f"{r['numpy_over_dftc_paired_median']:.0f}, dftc / MuJoCo {r['dftc_over_mujoco_euler_paired_median']:.2f} "
+        f"over {r['closed_loop_pairs']} pairs, {r['dftc_over_mujoco_euler_fast_state_paired_median']:.2f} over the "
+        f"{100 * r['closed_loop_fast_state_share']:.0f} % of them run in the machine's fast state (MuJoCo's step "
+        "within 10 % of its best; `dftc_over_mujoco_euler_fast_state_paired_median`), "
+        + (f"{r['dftc_over_mujoco_euler_slow_state_paired_median']:.2f} over the others;"
+           if r["dftc_over_mujoco_euler_slow_state_paired_median"] is not None else "none in a slow state;"),
         f"- one joint module's observer + controller step: {r['joint_step_us_compiled']:.2f} µs compiled "
         f"(`joint_step_us_compiled`, best of processes that gave "
         f"{', '.join(f'{v:.2f}' for v in r['joint_step_us_compiled_per_process'])}), {r['joint_step_us_python']:.1f} µs through `JointModule.step` "
         "(`joint_step_us_python`);",
         f"- a batch of {r['batch_runs']} runs: {r['batch_scenario_steps_per_s']:.3g} scenario-steps per second on "
-        f"2 threads, {r['batch_speedup_2cores']:.2f} × the same batch on 1 thread (`batch_speedup_2cores`; a "
+        f"2 threads, {r['batch_speedup_2cores']:.2f} × the same batch on 1 thread (`batch_speedup_2cores`, median of "
+        f"{r['batch_rounds']} rounds; {r['batch_speedup_2cores_fast_state']:.2f} over the "
+        f"{100 * r['batch_fast_state_share']:.0f} % of them in the machine's fast state; a "
         f"compute-only kernel gains {r['machine_speedup_2cores_pure_compute']:.2f} here), bit-identical to single runs; "
         f"{r['batch_over_before']:.2f} × the {BATCH_BEFORE:.3g} of the engine before its loop ran without reference "
         f"counting (`batch_over_before`; `git show a6dedd9:benchmarks/results.json`), {r['batch_over_mujoco_rollout']:.2f} × MuJoCo's own batch stepper "
         f"`mujoco.rollout` on the same arm, runs and threads ({r['mujoco_rollout_scenario_steps_per_s']:.3g}, "
-        "`batch_over_mujoco_rollout`);",
+        f"`batch_over_mujoco_rollout`; {r['batch_over_mujoco_rollout_paired_median']:.2f} as the median of "
+        f"{r['batch_rounds']} rounds);",
         f"- a 600 s run at dt = 1e-4 s with the default recording peaks at {r['peak_mem_600s_mb']:.0f} MiB resident "
         f"(`peak_mem_600s_mb`); the same process after a 0.01 s run holds {r['peak_mem_0.01s_mb']:.0f} MiB "
         "(Python, numpy, numba, the compiled code), and any process that runs one trivial function compiled by "
@@ -666,7 +686,8 @@ def markdown(r: dict) -> str:
         f"| `simulate_many`, 2 threads | {r['batch_wall_s_2threads']:.3f} |", "",
         f"{r['batch_scenario_steps_per_s']:.3g} scenario-steps per second on 2 threads; speedup 2 threads over 1 "
         f"(`batch_speedup_2cores`, median of the back-to-back pairs): {r['batch_speedup_2cores']:.2f} "
-        f"(best over best: {r['batch_speedup_2cores_best_over_best']:.2f}); over one by one: "
+        f"(best over best: {r['batch_speedup_2cores_best_over_best']:.2f}; in the machine's fast state: "
+        f"{r['batch_speedup_2cores_fast_state']:.2f}); over one by one: "
         f"{r['batch_speedup_over_one_by_one']:.2f}. For scale, a kernel that only computes (no memory traffic) "
         f"gains {r['machine_speedup_2cores_pure_compute']:.2f} from the second core on this machine, measured the "
         "same way.", "",
@@ -689,7 +710,7 @@ def markdown(r: dict) -> str:
         "| µs per step | " + " | ".join(f"{v:.2f}" for v in r["scaling_us_per_step"].values()) + " |", "",
         f"Log-log slope from 4 to 12 joints: {r['scaling_loglog_slope_n4_12']:.2f} (2 would be n²). The shipped "
         f"6-DOF modular arm (modular_6dof, 10 s) runs {r['modular_6dof_real_time_factor']:.1f}× faster than real "
-        "time on one core.", "",
+        "time on one core (best of its runs over 10 s of wall time).", "",
         *campaign_section(r),
         "## Memory and first-run cost", "",
         "| | value |", "|---|---|",

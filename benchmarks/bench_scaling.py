@@ -3,7 +3,8 @@
 Each arm is assembled from modules (yaw, then pitch and roll joints alternating, links getting
 lighter outwards) and runs the paper's controller on every joint with a fault on a middle joint,
 dt = control period = 1e-4 s, 1 s simulated, best of 3. The log-log slope of µs per step against
-n says how the cost grows; the shipped 6-DOF modular arm gives the real-time factor.
+n says how the cost grows; the shipped 6-DOF modular arm gives the real-time factor, best of its
+runs over 10 s of wall time (benchmarks/window.py).
 """
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import numpy as np
 
 from dftc.io import scenario
 from dftc.engine import sim
+from window import repeat_within
 
 AXES = ([0.0, 1.0, 0.0], [1.0, 0.0, 0.0])
 
@@ -50,7 +52,7 @@ def measure(ns=(2, 3, 4, 6, 8, 10, 12), repeat: int = 3) -> dict:
     big = [n for n in ns if n >= 4]
     slope = float(np.polyfit(np.log(big), np.log([us[n] for n in big]), 1)[0])
     six = scenario.shipped("modular_6dof")
-    best6 = min(sim.simulate(six).wall_time_s / six.simulation["duration"] for _ in range(repeat))
+    best6 = min(repeat_within(lambda: sim.simulate(six).wall_time_s / six.simulation["duration"], 10.0, repeat))
     return {"scaling_us_per_step": {str(n): v for n, v in us.items()}, "scaling_loglog_slope_n4_12": slope,
             "modular_6dof_real_time_factor": 1.0 / best6}
 

@@ -19,6 +19,7 @@ from dftc.engine.inputs import JointInputs
 from dftc.engine.joint import bases_of, joint_step  # noqa: F401  (what _replay calls)
 from dftc.engine.joint_module import JointModule
 from dftc.engine.trajectory import reference
+from window import repeat_within
 
 
 @njit(cache=True, _nrt=False)      # as in the engine's loop (engine/loop.py): no reference counting
@@ -43,19 +44,23 @@ def signals(duration: float = 2.0, joint: int = 0):
                    np.ascontiguousarray(ref[:, 2]))
 
 
-def measure(duration: float = 2.0, joint: int = 0, repeat: int = 3) -> dict:
+def measure(duration: float = 2.0, joint: int = 0, repeat: int = 3, seconds: float = 0.0) -> dict:
+    """The compiled replay's best of ``repeat`` calls and of as many as ``seconds`` of wall time hold
+    (benchmarks/window.py); ``JointModule.step``'s best of ``repeat``."""
     b, tr, (q, dq, qd, dqd, ddqd) = signals(duration, joint)
     Ts = b.scenario.simulation["control_period"]
     nets = b.networks
     arrays = nets.arrays()
     u = np.zeros_like(q)
     replay = specialize(_replay)         # over the registered components' joint_step
-    best_c = np.inf
-    for _ in range(repeat + 1):          # the first call compiles or loads from the cache
+
+    def one():
         x = sim.initial_states(b)[joint].copy()
         t0 = time.perf_counter()
         replay(b.params[joint], x, q, dq, qd, dqd, ddqd, arrays, np.zeros(nets.scratch_width), Ts, u)
-        best_c = min(best_c, time.perf_counter() - t0)
+        return time.perf_counter() - t0
+    one()                                # compiles or loads from the cache
+    best_c = min(repeat_within(one, seconds, at_least=repeat))
     diff_c = float(np.max(np.abs(u - tr.u[:, joint])))
     n_py = min(len(q), 20000)
     best_p = np.inf
@@ -77,7 +82,7 @@ if __name__ == "__main__":
     import json
     import sys
     if "--json" in sys.argv:
-        print(json.dumps(measure(repeat=7)))
+        print(json.dumps(measure(repeat=7, seconds=4.0)))
     else:
         for k, v in measure().items():
             print(k, v)

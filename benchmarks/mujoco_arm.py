@@ -9,6 +9,7 @@ mass matrix and bias forces with dftc's closed form at random states.
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 
 import mujoco
 import numpy as np
@@ -83,11 +84,12 @@ def us_per_step(duration: float = 20.0, dt: float = 1e-4, repeat: int = 3) -> fl
     return best / n * 1e6
 
 
-def rollout_steps_per_s(n_runs: int = 16, duration: float = 2.0, dt: float = 1e-4, threads: int = 2,
-                        repeat: int = 3) -> float:
-    """Best-of-``repeat`` scenario-steps per second of MuJoCo's own multi-threaded batch stepper
-    (``mujoco.rollout``, one MjData per thread) on the same arm: ``n_runs`` rollouts of
-    ``duration`` s from different initial states, Euler at ``dt``, the states of every step kept."""
+@contextmanager
+def rollouts(n_runs: int = 16, duration: float = 2.0, dt: float = 1e-4, threads: int = 2):
+    """A function that runs MuJoCo's own multi-threaded batch stepper (``mujoco.rollout``, one
+    MjData per thread) once on the same arm and returns its scenario-steps per second: ``n_runs``
+    rollouts of ``duration`` s from different initial states, Euler at ``dt``, the states of every
+    step kept."""
     from mujoco import rollout
     model = mujoco.MjModel.from_xml_string(mjcf(dt=dt))
     datas = [mujoco.MjData(model) for _ in range(threads)]
@@ -99,15 +101,22 @@ def rollout_steps_per_s(n_runs: int = 16, duration: float = 2.0, dt: float = 1e-
         mujoco.mj_getState(model, d, start[b], spec)
     nstep = int(round(duration / dt))
     control = np.tile([0.3, -0.2], (n_runs, 1, 1))
-    best = np.inf
     with rollout.Rollout(nthread=threads) as pool:
-        for _ in range(repeat):
+        def once() -> float:
             t0 = time.perf_counter()
             state, _ = pool.rollout(model, datas, start, control, nstep=nstep)
-            best = min(best, time.perf_counter() - t0)
-    if not np.all(np.isfinite(state)):
-        raise RuntimeError("MuJoCo rollout diverged")
-    return n_runs * nstep / best
+            wall = time.perf_counter() - t0
+            if not np.all(np.isfinite(state)):
+                raise RuntimeError("MuJoCo rollout diverged")
+            return n_runs * nstep / wall
+        yield once
+
+
+def rollout_steps_per_s(n_runs: int = 16, duration: float = 2.0, dt: float = 1e-4, threads: int = 2,
+                        repeat: int = 3) -> float:
+    """Best of ``repeat`` batches of ``rollouts``: scenario-steps per second of ``mujoco.rollout``."""
+    with rollouts(n_runs, duration, dt, threads) as once:
+        return max(once() for _ in range(repeat))
 
 
 if __name__ == "__main__":
