@@ -41,6 +41,10 @@ realism entries (below).
   0.01 s scenario with nothing compiled (no cache, no installed cache), then with the cache filled.
 - mujoco_rollout_scenario_steps_per_s: MuJoCo's multi-threaded batch stepper (mujoco.rollout)
   on the same arm, runs and threads as the batch.
+- one_ulp_q0_*: configuration A with joint 1's initial angle moved by one ulp, against the run
+  itself (how far rounding moves a run); batch_ceiling_libm_2cores: 2 cores over the cost of the
+  transcendental calls of configuration A's step (bench_parts' floor, floor_libm_ns_per_step), the
+  most scenario-steps per second lanes that round as single runs do could give.
 """
 from __future__ import annotations
 
@@ -377,6 +381,20 @@ def _numba_floor() -> float:
         return json.loads(out.stdout)["rss_mb"]
 
 
+def sensitivity() -> dict:
+    """Configuration A again with joint 1's initial angle moved by one ulp (np.nextafter): how far
+    the trajectory and the commands move. The sign and saturation terms of the sliding-mode laws
+    turn a rounding difference into a different chattering pattern, so runs side by side in vector
+    lanes must round as single runs do (one libm call per lane) to give the same result."""
+    sc = scenario.shipped("paper_config_a")
+    a = sim.simulate(sc)
+    q0 = [float(np.nextafter(a.q[0, 0], np.inf)), *(float(v) for v in a.q[0, 1:])]
+    b = sim.simulate(sc.replace({"simulation.q0": q0, "simulation.dq0": [float(v) for v in a.dq[0]]}))
+    return {"one_ulp_q0_max_abs_q_difference": float(np.max(np.abs(a.q - b.q))),
+            "one_ulp_q0_median_abs_q_difference": float(np.median(np.max(np.abs(a.q - b.q), axis=1))),
+            "one_ulp_q0_max_abs_u_difference": float(np.max(np.abs(a.u - b.u)))}
+
+
 def memory() -> dict:
     def run(duration):
         out = subprocess.run([sys.executable, "-c", _MEMORY, str(duration)], check=True, capture_output=True, text=True)
@@ -466,7 +484,7 @@ def main(argv=None) -> int:
     from dftc.io.machine import describe
     res = {"machine": describe()}
     for part in (closed_loop, references, uncompiled, joint_step, parts, batch, realism, campaign, components,
-                 scaling, memory, first_run, compile_times):
+                 scaling, sensitivity, memory, first_run, compile_times):
         t0 = time.perf_counter()
         res.update(part())
         print(f"{part.__name__}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
@@ -474,6 +492,8 @@ def main(argv=None) -> int:
     for key in ("numpy", "python_scalar", "uncompiled", "solve_ivp", "solve_ivp_tight", "python_control"):
         res[f"{key}_over_dftc"] = res[f"{key}_us_per_step"] / d
     res["dftc_over_mujoco_euler"] = d / res["mujoco_euler_us_per_step"]
+    # lanes that round as single runs do make one libm call per lane: 2 cores cannot do more
+    res["batch_ceiling_libm_2cores"] = 2e9 / res["floor_libm_ns_per_step"]["paper_config_a"]
     res["goals"] = {k: {"goal": f"{op} {v:g}", "met": bool(eval_goal(res[k], op, v))} for k, op, v in GOALS}
     (HERE / "results.json").write_text(json.dumps(res, indent=2) + "\n")
     (HERE / "RESULTS.md").write_text(markdown(res))
@@ -529,6 +549,16 @@ def readme_block(r: dict) -> str:
         + ", ".join(f"{r['loop_over_floor'][a]:.2f} × ({a})" for a in r["loop_over_floor"])
         + " the floor its math needs (transcendental calls and fused multiply-adds, priced on this machine; "
         "`loop_over_floor`);",
+        f"- runs side by side in vector lanes: configuration A with an initial angle moved by one ulp commands up to "
+        f"{r['one_ulp_q0_max_abs_u_difference']:.3g} N m more or less at some sample and moves q by up to "
+        f"{r['one_ulp_q0_max_abs_q_difference']:.2g} rad (median over the samples "
+        f"{r['one_ulp_q0_median_abs_q_difference']:.2g}; `one_ulp_q0_*`: the sliding-mode laws' switching terms "
+        "amplify any rounding difference), so lanes must round as single runs do. With the C library's exp, sin, "
+        "tanh and sincos that means one call per lane, and those calls alone cost "
+        f"{r['floor_libm_ns_per_step']['paper_config_a']:.0f} ns of a configuration A step here "
+        f"(`floor_libm_ns_per_step`): no such batch can exceed {r['batch_ceiling_libm_2cores']:.3g} scenario-steps "
+        "per second on 2 cores (`batch_ceiling_libm_2cores`). Vectorisable functions of dftc's own, used by single "
+        "runs too, would lift that ceiling and change every stored result;",
         "- cost against the number of joints n (arms from modules): "
         + ", ".join(f"{n}: {v:.1f}" for n, v in r["scaling_us_per_step"].items())
         + f" µs per step; log-log slope {r['scaling_loglog_slope_n4_12']:.2f} from 4 to 12 joints; the 6-DOF "

@@ -49,7 +49,7 @@ from dftc.io.machine import cpu_name
 from dftc.robot.plant import CLOSED_FORM_2LINK
 from parts_calls import mismatches, pure_calls, subsample
 from parts_cases import DURATION, ONSET, Case, arm_scenario, signals_of
-from parts_floor import PRICED, _times, floor_ns
+from parts_floor import PRICED, _times, floor_ns, libm_ns
 from parts_ops import TARGET_S, _best, op_costs
 
 ARMS = ("paper_config_a", "paper_config_b", "modular_6dof")
@@ -116,19 +116,22 @@ def summarise(case: Case, ns: dict, loop_ns: float, ops: dict) -> dict:
     per_step = {k: v * calls[k] for k, v in arm.items()}
     per_step.update({k: sum(v) / ce for k, v in per_joint.items()})
     calls.update({k: n / ce for k in per_joint})
-    floor_call, floor_step, counts_step = {}, {}, {}
+    floor_call, floor_step, counts_step, libm_step = {}, {}, {}, {}
     for k, c in counts.items():
         floor_call[k] = floor_ns(c, ops)
         floor_step[k] = None if c is None else floor_call[k] * calls[k]
+        libm_step[k] = None if c is None else libm_ns(c, ops) * calls[k]
         counts_step[k] = None if c is None else dict(_times(c, calls[k]))
     for k, cs in counts_joint.items():
         fs = [floor_ns(c, ops) for c in cs]
         floor_call[k] = None if None in fs else float(np.mean(fs))
         floor_step[k] = None if None in fs else sum(fs) / ce
+        libm_step[k] = None if None in fs else sum(libm_ns(c, ops) for c in cs) / ce
         counts_step[k] = None if None in cs else dict(_times(sum(cs, Counter()), 1.0 / ce))
     total = sum(per_step[k] for k in SUMMED if k in per_step)
     floor = None if any(floor_step.get(k, 0.0) is None for k in SUMMED) else sum(
         floor_step[k] for k in SUMMED if k in floor_step)
+    libm = None if floor is None else sum(libm_step[k] for k in SUMMED if k in libm_step)
     order = ["plant_stage", "friction", "rigid_body", "faults", "references", "rbf", "local_model",
              *[f"observer_{o}" for o in case.observers], f"controller_{case.controller}", "module_rest",
              "joint_step", "recording", "integrator", "sensors_realistic"]
@@ -141,6 +144,7 @@ def summarise(case: Case, ns: dict, loop_ns: float, ops: dict) -> dict:
             "floor_counts_per_step": {k: counts_step[k] for k in order},
             "loop_ns_per_step": loop_ns, "sum_of_parts_ns_per_step": total,
             "in_context_ns_per_step": loop_ns - total, "floor_ns_per_step": floor,
+            "floor_libm_ns_per_step": libm,
             "loop_over_floor": None if floor is None else loop_ns / floor}
 
 
@@ -212,11 +216,11 @@ def table(r: dict) -> str:
     m = r["parts_machine"]
     lines = [f"Machine: {m['cpu']}, Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}.", "",
              "| arm | loop ns per step | sum of the parts | in context (loop − parts) | floor ns per step | "
-             "loop / floor |", "|---|---|---|---|---|---|"]
+             "of which transcendental calls | loop / floor |", "|---|---|---|---|---|---|---|"]
     for a in r["parts"]:
         lines.append(f"| {a} | {r['loop_ns_per_step'][a]:.0f} | {r['sum_of_parts_ns_per_step'][a]:.0f} | "
                      f"{r['in_context_ns_per_step'][a]:.0f} | {_f(r['floor_ns_per_step'][a], '.0f')} | "
-                     f"{_f(r['loop_over_floor'][a], '.2f')} |")
+                     f"{_f(r['floor_libm_ns_per_step'][a], '.0f')} | {_f(r['loop_over_floor'][a], '.2f')} |")
     for a, info in r["parts_arms"].items():
         loop = r["loop_ns_per_step"][a]
         lines += ["", f"### {a}: {info['joints']} joints, {info['plant']}, {loop:.0f} ns per plant step", "",

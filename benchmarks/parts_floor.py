@@ -235,11 +235,17 @@ def integrator_count(n: int) -> Counter:
     return _times(_n(mul=12, add=14), n)
 
 
+def libm_ns(c: Counter | None, ops: dict) -> float | None:
+    """What the transcendental calls of counts ``c`` cost on this machine (``ops``, ns per call)."""
+    if c is None:
+        return None
+    return sum(c[k] * ops[k] for k in PRICED if c[k])
+
+
 def floor_ns(c: Counter | None, ops: dict) -> float | None:
     """What counts ``c`` cost at least on this machine: every transcendental call and division at
     its measured cost (``ops``, ns per call), the multiplies and adds as max(mul, add) fused
     multiply-adds."""
     if c is None:
         return None
-    return (sum(c[k] * ops[k] for k in PRICED if c[k]) + c["div"] * ops["div"]
-            + max(c["mul"], c["add"]) * ops["fma"])
+    return libm_ns(c, ops) + c["div"] * ops["div"] + max(c["mul"], c["add"]) * ops["fma"]
