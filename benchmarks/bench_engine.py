@@ -570,11 +570,14 @@ def readme_block(r: dict) -> str:
         f"- a campaign of {r['campaign_runs']} runs (+ their calibration runs) on a Dask LocalCluster of 2 worker "
         f"processes: {r['campaign_steps_per_s_2workers']:.3g} scenario-steps per second, "
         f"{r['campaign_over_simulate_many']:.2f} × `simulate_many` of the same runs on 2 threads "
-        f"(`campaign_over_simulate_many`); {r['campaign_overhead_ms_per_run']['total_ms']:.1f} ms per run on top of "
-        f"the simulation ({r['campaign_overhead_ms_per_run']['client_write_ms']:.2f} ms of it writing the parts); "
+        f"(`campaign_over_simulate_many`); per run, measured apart, {r['campaign_overhead_ms_per_run']['worker_ms']:.1f} ms "
+        f"of worker time outside the simulation and {r['campaign_overhead_ms_per_run']['client_write_ms']:.2f} ms "
+        "writing the parts (the campaign's wall time less the reference's: "
+        f"{r['campaign_overhead_ms_per_run']['total_ms']:.1f} ms per run, a difference of two timings); "
         f"on 2 workers the wall time grows by {r['campaign_s_per_run_marginal_2workers'] * 1e3:.0f} ms per run "
-        f"(the campaign at {r['campaign_runs_double']} runs against {r['campaign_runs']}) over "
-        f"{r['campaign_s_fixed_2workers']:.2f} s fixed, and 1 worker takes {r['campaign_2workers_speedup']:.2f} × "
+        f"(the campaign at {r['campaign_runs_double']} runs against {r['campaign_runs']}; the line through the two "
+        f"sizes meets {r['campaign_s_fixed_2workers']:.2f} s at no runs), and 1 worker takes "
+        f"{r['campaign_2workers_speedup']:.2f} × "
         f"as long as 2; starting the LocalCluster takes {r['campaign_cluster_start_s']:.1f} s;",
         f"- user components compile into the same loop: examples/super_twisting.py + disturbance_observer.py run "
         f"at {r['user_components_us_per_step']:.2f} µs per step against {r['builtin_smc_torque_sensor_us_per_step']:.2f} "
@@ -650,12 +653,14 @@ def campaign_section(r: dict) -> list[str]:
         f"{r['campaign_plant_steps'] / r['campaign_wall_s_1worker']:.3g} | "
         f"{r['campaign_plant_steps'] / r['campaign_wall_s_1worker'] / r['campaign_reference_steps_per_s']:.3f} |",
         f"| campaign, 2 workers, {r['campaign_runs_double']} runs | {r['campaign_wall_s_double']:.2f} | | |", "",
-        f"Overhead per run on top of the simulation: {o['total_ms']:.1f} ms of wall time in all; "
-        f"{o['worker_ms']:.1f} ms of worker time building scenarios and measuring; {o['client_write_ms']:.2f} ms of "
-        f"the client writing the Parquet parts. Cost against size on 2 workers: "
-        f"{r['campaign_s_per_run_marginal_2workers'] * 1e3:.1f} ms per additional run, "
-        f"{r['campaign_s_fixed_2workers']:.2f} s fixed per campaign (expanding, checking, scheduling the first "
-        f"chunks, the last chunk alone); starting a LocalCluster of 2 workers: {r['campaign_cluster_start_s']:.1f} s. "
+        f"Per run, measured apart: {o['worker_ms']:.1f} ms of worker time building scenarios and measuring, "
+        f"{o['client_write_ms']:.2f} ms of the client writing the Parquet parts; the campaign's wall time less the "
+        f"reference's, per run: {o['total_ms']:.1f} ms (a difference of two timings, within their noise where it is "
+        f"below the parts). Cost against size on 2 workers: "
+        f"{r['campaign_s_per_run_marginal_2workers'] * 1e3:.1f} ms per additional run; the line through the two sizes "
+        f"meets {r['campaign_s_fixed_2workers']:.2f} s at no runs (expanding, checking, scheduling the first "
+        f"chunks, the last chunk alone, where it is above zero); starting a LocalCluster of 2 workers: "
+        f"{r['campaign_cluster_start_s']:.1f} s. "
         f"Speedup of 2 workers over 1: {r['campaign_2workers_speedup']:.2f}.", ""]
 
 

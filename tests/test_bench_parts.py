@@ -15,7 +15,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 from bench_parts import ARMS  # noqa: E402
 from parts_calls import mismatches, pure_calls  # noqa: E402
 from parts_cases import ONSET, arm_scenario  # noqa: E402
-from parts_floor import PRICED, aba_count, floor_ns  # noqa: E402
+from parts_floor import PRICED, aba_count, floor_ns, libm_ns  # noqa: E402
 
 SAMPLES = 3
 
@@ -92,5 +92,7 @@ def test_argument_pools_pair_each_sine_with_its_cosine(answer):
 
 def test_the_floor_prices_calls_and_fused_multiply_adds():
     ops = {k: 1.0 for k in PRICED} | {"div": 10.0, "fma": 0.5}
-    assert floor_ns(Counter(sincos=1, sin=2, exp=1, mul=7, add=3, div=1), ops) == pytest.approx(4 + 10 + 3.5)
-    assert floor_ns(None, ops) is None
+    c = Counter(sincos=1, sin=2, exp=1, mul=7, add=3, div=1)
+    assert floor_ns(c, ops) == pytest.approx(4 + 10 + 3.5)
+    assert libm_ns(c, ops) == pytest.approx(4)                  # the transcendental calls' share alone
+    assert floor_ns(None, ops) is None and libm_ns(None, ops) is None

@@ -49,7 +49,12 @@ print(json.dumps({"hits": sum(st.cache_hits.values()), "misses": sum(st.cache_mi
 """
 
 
-@pytest.mark.skipif(not (_cache.installed_dir() / _cache.source_hash() / DONE).exists(),
+def _installed() -> bool:
+    into = _cache.installed_dir()
+    return into is not None and (into / _cache.source_hash() / DONE).exists()
+
+
+@pytest.mark.skipif(not _installed(),
                     reason="no installed cache for these sources: `make test` compiles it first (dftc precompile)")
 def test_a_first_run_in_an_empty_cache_loads_the_loop_compiled_at_install(tmp_path):
     env = dict(os.environ, DFTC_CACHE_DIR=str(tmp_path / "empty"))
@@ -68,3 +73,11 @@ def test_precompile_into_a_folder_it_cannot_write_is_one_line(tmp_path, monkeypa
     assert main(["precompile"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("dftc: error: precompile: cannot write the installed cache")
+
+
+def test_precompile_with_no_installed_cache_is_one_line(monkeypatch, capsys):
+    from dftc.cli import main
+    monkeypatch.setenv("DFTC_PRECOMPILED", "none")
+    assert main(["precompile"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ['dftc: error: precompile: DFTC_PRECOMPILED is "none" (no installed cache); unset it or name a folder']

@@ -41,10 +41,13 @@ def source_hash() -> str:
     return h.hexdigest()[:16]
 
 
-def installed_dir() -> Path:
+def installed_dir() -> Path | None:
     """The cache compiled at install (``dftc precompile``, which ``make`` runs): beside the
-    environment dftc is installed in, or ``DFTC_PRECOMPILED`` ("none": no such cache)."""
-    return Path(os.environ.get("DFTC_PRECOMPILED") or Path(sys.prefix) / "share" / "dftc" / "numba")
+    environment dftc is installed in, or ``DFTC_PRECOMPILED``; None where that is "none"."""
+    chosen = os.environ.get("DFTC_PRECOMPILED")
+    if chosen == "none":
+        return None
+    return Path(chosen or Path(sys.prefix) / "share" / "dftc" / "numba")
 
 
 _ENTRY = re.compile(r"^(.*)\.py\d+\.(\d+\.)?nb[ic]$")   # numba's index (.nbi) and data (.nbc) files
@@ -55,9 +58,10 @@ def _seed(path: Path, h: str) -> None:
     compiled function's index and data files together, only where ``path`` has none of that
     function's files (an index of its own would name other data), each file copied beside its
     place and renamed, so that a reader never sees a torn file."""
-    if os.environ.get("DFTC_PRECOMPILED") == "none":
+    into = installed_dir()
+    if into is None:
         return
-    src = installed_dir() / h
+    src = into / h
     if src == path or not src.is_dir():
         return
     for folder in src.iterdir():

@@ -44,6 +44,9 @@ def precompile(if_missing: bool = False, log=print) -> float:
     ``if_missing``: nothing to do where the cache for these sources is complete."""
     from dftc import _cache
     into = _cache.installed_dir()
+    if into is None:
+        raise PrecompileError("precompile: DFTC_PRECOMPILED is \"none\" (no installed cache); "
+                              "unset it or name a folder")
     done = into / _cache.source_hash() / DONE
     if if_missing and done.exists():
         return 0.0

@@ -26,8 +26,8 @@ from typing import Any, Callable
 KINDS = ("observer", "controller", "fault")
 NETWORKS = ("f", "g", "p_observer", "p_controller")   # the module's RBF networks (scenario [networks])
 CENTRE = (None, "fault", "torque")                    # what the centralized unit hands a module
-ACTS_ON = ("command", "added")
-RECORDED = ("x1_hat", "x2_hat", "delta_hat", "g_hat", "e2", "s_p", "s_v")   # states a run records, if declared                        # a fault replaces the command's torque, or adds to it
+ACTS_ON = ("command", "added")                        # a fault replaces the command's torque, or adds to it
+RECORDED = ("x1_hat", "x2_hat", "delta_hat", "g_hat", "e2", "s_p", "s_v")   # states a run records, if declared
 _NAME = re.compile(r"[a-z][a-z0-9_]{0,39}")
 
 

@@ -110,7 +110,9 @@ def run_loop(arm, model, faults, traj, modules, grid, record, arena):
     at += n * (depth + 1)
     cw = (a0, col, a_prev, dq_prev, res, arena[at:at + n * n].reshape((n, n)),
           arena[at + n * n:at + 2 * n * n].reshape((n, n)), arena[at + 2 * n * n:at + 3 * n * n].reshape((n, n)))
-    arena[:at + 3 * n * n] = 0.0
+    if at + 3 * n * n != arena.shape[0]:       # run_borrowed allocates _arena_size: the two must agree
+        raise ValueError("run_loop: the arena does not match the arrays carved from it (_arena_size)")
+    arena[:] = 0.0
     for i in range(n):
         q[i] = q0[i]
         dq[i] = dq0[i]
@@ -355,7 +357,6 @@ def _record(local, jp, js, q, dq, qd, u, held, tau, net, ddq, rec, r):
         rec[R_Z, r, i] = net[i] - local[i, 0] * ddq[i] - g_i
         for k in range(7):
             rec[R_X1 + k, r, i] = x[int(jp[i, L.REC + k])]
-
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
