@@ -22,6 +22,7 @@ from helpers import run_main, to_toml
 
 ONSET = 1.5
 DURATION = 3.0      # post window [2.5 s, 3 s]
+CENTRALIZED = ("oracle", "momentum", "truth")   # the observer levels handed a value by the centralized unit
 
 
 def short_raw() -> dict:
@@ -47,9 +48,9 @@ def _rows(out_dir):
 
 # ----------------------------------------------------------------------------- the variants
 
-def test_variants_are_21_with_the_regime_only_on_dftc():
-    vs = variants()
-    assert len(vs) == 21 and len(set(vs)) == 21
+def test_variants_are_35_with_the_regime_only_on_dftc():
+    vs = variants()        # 7 controller x regime pairs x 5 observer levels
+    assert len(vs) == 35 and len(set(vs)) == 35
     for c, r, o in vs:
         assert (r in ("paper", "practical")) == c.startswith("dftc")
         assert r != NO_REGIME or not c.startswith("dftc")
@@ -80,7 +81,7 @@ def test_cli_compare_exits_0_and_prints_the_summary(compared):
     assert "max transient [rad]" in out and "detection delay [s]" in out
     # one summary line per variant for the single faulty joint
     assert sum(1 for line in out.splitlines() if line.split()[:1] and line.split()[0] in
-               ("dftc", "dftc_nocomp", "pid", "computed_torque", "smc")) == 21
+               ("dftc", "dftc_nocomp", "pid", "computed_torque", "smc")) == 35
 
 
 def test_csv_columns_and_rows(compared):
@@ -90,10 +91,10 @@ def test_csv_columns_and_rows(compared):
     keys = list(joint_metrics(simulate(variant_of(sc, "pid", NO_REGIME, "local")))[0])
     expected = [*HEAD, *(k for k in keys if k not in ("joint", "faulty")), *TAIL]
     assert table[0] == expected == columns(keys)
-    assert len(table) - 1 == 21 * sc.n_joints
+    assert len(table) - 1 == 35 * sc.n_joints
     rows = _rows(d)
     assert json.loads((d / "comparison.json").read_text())["scenario"] == "short_a"
-    assert len(rows) == 21 * sc.n_joints
+    assert len(rows) == 35 * sc.n_joints
     for cells, row in zip(table[1:], rows):
         assert list(row) == expected
         for c, v in zip(expected, cells):
@@ -107,7 +108,7 @@ def test_csv_columns_and_rows(compared):
             else:
                 assert v == want
     for row in rows:
-        assert row["decentralized"] == (row["observer"] != "oracle" and row["controller"] != "computed_torque")
+        assert row["decentralized"] == (row["observer"] not in CENTRALIZED and row["controller"] != "computed_torque")
 
 
 def _same(a, b):
@@ -211,7 +212,7 @@ def fake_rows(n=2, faulty=1, **faulty_values) -> list[dict]:
         for j in range(1, n + 1):
             f = j == faulty
             row = {"controller": c, "regime": r, "observer": o,
-                   "decentralized": o != "oracle" and c != "computed_torque", "joint": j, "faulty": f,
+                   "decentralized": o not in CENTRALIZED and c != "computed_torque", "joint": j, "faulty": f,
                    "fault_onset": 6.0 if f else None, "tracking_rmse_pre": 1e-4, "tracking_rmse_post": 1e-4,
                    "tracking_max_post": 2e-4, "fault_estimate_rmse": 0.1, "fault_estimate_nrmse": 0.01 if f else None,
                    "fault_settling_time": 0.05 if f else None, "coupling_rms": 3.0, "torque_rms": 10.0,

@@ -73,7 +73,7 @@ def _cli(*args, **kw):
     (dict(weights=("h",)), "weights are distinct networks of f, g, p_observer, p_controller"),
     (dict(initial={"w": 1.0}), "initial maps its states"),
     (dict(records={"x1hat": "v"}), "records maps recorded signals"),
-    (dict(centre="torque"), "only the built-in oracle and computed torque use the centralized unit"),
+    (dict(centre="torque"), "only the built-in centralized components"),
     (dict(beside=("local",)), "only an observer runs others beside it"),
     (dict(table="controller"), "own table components.<name>"),
 ])
@@ -105,7 +105,8 @@ def test_a_step_that_allocates_is_found_and_compiles_the_loop_with_reference_cou
 
 
 def test_the_builtins_keep_their_codes_and_a_name_is_taken_once(plugins):
-    assert registry.names("observer") == ("local", "torque_sensor", "oracle", "disturbance_observer")
+    assert registry.names("observer") == ("local", "torque_sensor", "oracle", "momentum", "truth",
+                                          "disturbance_observer")
     assert registry.names("controller") == ("dftc", "pid", "computed_torque", "smc", "super_twisting")
     assert registry.names("fault")[-1] == "dead_zone" and registry.code("fault", "expression") == 0
     st = registry.get("controller", "super_twisting")
@@ -268,7 +269,7 @@ def test_the_command_line_runs_validates_and_compares_user_components(tmp_path):
     assert "components.super_twisting.alpha: must be <= 1e+06, got 1e+09" in r.stderr
     r = subprocess.run([sys.executable, "-m", "dftc", "validate", str(good)], capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr == ("dftc: error: observer.level: must be one of 'local', 'torque_sensor', "
-                                              "'oracle', got 'disturbance_observer'\n")
+                                              "'oracle', 'momentum', 'truth', 'model_based', got 'disturbance_observer'\n")
     r = subprocess.run([sys.executable, "-m", "dftc", "--plugin", str(tmp_path / "none.py"), "validate", str(good)],
                        capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.startswith("dftc: error: --plugin: no such file")
@@ -279,7 +280,7 @@ def test_the_command_line_runs_validates_and_compares_user_components(tmp_path):
     rows = list(csv.DictReader((tmp_path / "cmp" / "comparison.csv").open()))
     variants = {(r["controller"], r["observer"]) for r in rows}
     assert ("super_twisting", "disturbance_observer") in variants and ("dftc", "disturbance_observer") in variants
-    assert len(variants) == 6 * 4                       # 5 built-in controller variants + 1, 3 levels + 1
+    assert len(variants) == 6 * 6                       # 5 built-in controller variants + 1, 5 levels + 1
     mine = [r for r in rows if r["controller"] == "super_twisting" and r["observer"] == "local" and r["joint"] == "1"]
     assert len(mine) == 1 and mine[0]["decentralized"] == "true" and mine[0]["completed"] == "true"
     assert float(mine[0]["tracking_rmse_post"]) < 1e-3

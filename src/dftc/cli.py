@@ -129,16 +129,20 @@ def _plugins(argv: list[str]) -> list[str]:
 
 def _components() -> str:
     from dftc.components import registry
+    from dftc.io.schema import LEVEL_ALIASES
     lines = []
     for c in registry.components():
         where = f"[{c.table}]" if c.kind != "fault" else "its [[faults]] entry"
         flag = " (centralized)" if c.centre else ""
+        named = [k for k, v in LEVEL_ALIASES.items() if v == c.name and c.kind == "observer"]
+        flag += f" (a scenario names it {', '.join(named)} too)" if named else ""
         lines.append(f"{c.kind} {c.name}{flag}: {c.doc}; parameters in {where}"
                      + ("" if c.builtin else " (registered)"))
         for p in c.params:
             rng = "" if p.type in ("boolean", "expression") else (
                 f" in {'(' if p.lo_open else '['}{'-inf' if p.lo is None else f'{p.lo:g}'}, "
-                f"{'inf' if p.hi is None else f'{p.hi:g}'}{')' if p.hi_open else ']'}")
+                f"{'inf' if p.hi is None else f'{p.hi:g}'}{')' if p.hi_open else ']'}"
+                + (f", {p.bound}" if p.bound else ""))
             default = "required" if p.required else f"default {p.default}"
             lines.append(f"    {p.name}: {p.doc} ({p.type}{rng}, {default})")
     return "\n".join(lines)

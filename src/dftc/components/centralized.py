@@ -1,8 +1,12 @@
-"""The two components that are not decentralized: the centralized unit (engine/central.py), which
-sees every joint and knows the whole model, hands each module a value in ``s.given``.
+"""The components that are not decentralized: the centralized unit (engine/central.py, engine/loop.py),
+which sees every joint and knows the whole model, hands each module a value in ``s.given``.
 
-* observer ``oracle``: the model-based fault estimate of the centralized unit (D17), low-passed with
-  the bandwidth K of the torque-sensor level;
+* observer ``oracle`` (level ``model_based`` in scenario files, io/schema.py LEVEL_ALIASES): the
+  model-based fault estimate of the centralized unit (D17), low-passed with the bandwidth K of D16;
+* observer ``momentum``: the generalized-momentum residual on the nominal model of the whole arm (D25),
+  r = K (M(q) dq - p0 - int (u + C^T dq - G - F + r) dt), a first-order lag of bandwidth K;
+* observer ``truth``: the plant's true actuator fault torque at the sample (D26), the bound of what
+  compensation can buy;
 * controller ``computed_torque``: u = M(q) (ddq_d + KD de + KP e) + C dq + G + F, nominal model.
 """
 from __future__ import annotations
@@ -27,7 +31,14 @@ def ct_gains(values: dict, model: dict) -> tuple[float, float]:
 
 ORACLE = Component(
     name="oracle", kind="observer", step=given, params=(BANDWIDTH,), beside=("local",), centre="fault",
-    table="observer", builtin=True, doc="CENTRALIZED: the fault estimate of a unit that knows the whole arm (D17)")
+    table="observer", builtin=True, doc="CENTRALIZED: the model-based fault estimate of a unit that knows the whole arm (D17)")
+MOMENTUM = Component(
+    name="momentum", kind="observer", step=given, params=(BANDWIDTH,), beside=("local",), centre="momentum",
+    table="observer", builtin=True,
+    doc="CENTRALIZED: the generalized-momentum residual on the nominal model of the whole arm (D25)")
+TRUTH = Component(
+    name="truth", kind="observer", step=given, beside=("local",), centre="truth", table="observer", builtin=True,
+    doc="CENTRALIZED: the plant's true fault torque at the sample, with the torque held since the last (D26)")
 COMPUTED_TORQUE = Component(
     name="computed_torque", kind="controller", step=given, columns=("kp", "kd"), row=ct_gains, centre="torque",
     params=(Param("bandwidth", 30.0, "w [rad/s] of the critically damped error", lo=0.0, hi=1e6, lo_open=True),),

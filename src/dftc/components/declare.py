@@ -13,8 +13,8 @@ loop, which calls its step through one fixed signature per kind (engine/generate
 ``w`` its own RBF weights (its ``weights``, in order), ``s`` the module's signals (JointSignals),
 ``m`` the module's nominal local model (engine/layout.py MODEL columns), ``b`` the module's RBF
 bases of this sample (Bases) and ``Ts`` the sample period. Nothing of another joint enters, except
-for the two components labelled ``centre``: they read the value the centralized unit hands the
-module in ``s.given``.
+for the built-ins labelled ``centre``: they read the value the centralized unit hands the module in
+``s.given``, an observer one of FAULT_CENTRES, a controller the computed torque.
 """
 from __future__ import annotations
 
@@ -25,7 +25,10 @@ from typing import Any, Callable
 
 KINDS = ("observer", "controller", "fault")
 NETWORKS = ("f", "g", "p_observer", "p_controller")   # the module's RBF networks (scenario [networks])
-CENTRE = (None, "fault", "torque")                    # what the centralized unit hands a module
+# what the centralized unit hands a module's observer: the model-based estimate (D17), the full-model
+# momentum residual (D25) or the plant's true fault torque (D26); a controller: the computed torque
+FAULT_CENTRES = ("fault", "momentum", "truth")
+CENTRE = (None, *FAULT_CENTRES, "torque")
 ACTS_ON = ("command", "added")                        # a fault replaces the command's torque, or adds to it
 RECORDED = ("x1_hat", "x2_hat", "delta_hat", "g_hat", "e2", "s_p", "s_v")   # states a run records, if declared
 _NAME = re.compile(r"[a-z][a-z0-9_]{0,39}")
@@ -60,6 +63,9 @@ class Param:
         ``"expression"``.
     required : bool
         A scenario must give it.
+    bound : str
+        A bound that depends on another field, as the scenario check applies it (e.g. "at most
+        1 / simulation.control_period"): ``dftc components`` and the JSON Schema state it.
     """
 
     name: str
@@ -72,6 +78,7 @@ class Param:
     type: str = "number"          # "number", "boolean", "vector", or (a fault's) "expression"
     length: int | None = None     # of a vector
     required: bool = False        # no default: a scenario must give it
+    bound: str = ""               # a cross-field bound the scenario check applies, in words
 
     def check(self) -> None:
         if not _NAME.fullmatch(self.name):
@@ -97,6 +104,11 @@ class Param:
     def width(self) -> int:
         """Its columns in a parameter row (an expression is compiled to a program instead)."""
         return {"vector": self.length or 0, "expression": 0}.get(self.type, 1)
+
+    @property
+    def described(self) -> str:
+        """Its doc with its cross-field bound, if any (the JSON Schema's description)."""
+        return f"{self.doc}; {self.bound}" if self.bound else self.doc
 
     def admits(self, v: float) -> bool:
         lo_ok = self.lo is None or (v > self.lo if self.lo_open else v >= self.lo)
@@ -207,7 +219,11 @@ class Component:
         if any(s not in self.states for s in self.records.values()) or not set(self.records) <= set(RECORDED):
             raise DeclarationError(f"{what}: records maps recorded signals ({', '.join(RECORDED)}) to its own states")
         if self.centre not in CENTRE or (self.centre and not self.builtin):
-            raise DeclarationError(f"{what}: only the built-in oracle and computed torque use the centralized unit")
+            raise DeclarationError(f"{what}: only the built-in centralized components (observers oracle, momentum, "
+                                   "truth; controller computed_torque) use the centralized unit")
+        if self.centre and (self.centre in FAULT_CENTRES) != (self.kind == "observer"):
+            raise DeclarationError(f"{what}: an observer is handed one of {', '.join(FAULT_CENTRES)}, "
+                                   "a controller the torque")
         if self.acts_on not in ACTS_ON:
             raise DeclarationError(f"{what}: acts_on is 'command' or 'added'")
         if self.beside and self.kind != "observer":

@@ -81,7 +81,7 @@ def module_header(sc: Scenario, lay) -> list[float]:
                 col = lay.state_column(c.kind, c.name, c.records[name])
         rec.append(float(col))
     return [float(registry.code("observer", obs.name)), float(registry.code("controller", ctrl.name)), *rec,
-            float(obs.needs_torque_sensor), float(obs.centre == "fault"), float(ctrl.centre == "torque")]
+            float(obs.needs_torque_sensor), L.given_fault(obs.centre), float(ctrl.centre == "torque")]
 
 
 def joint_params(sc: Scenario, plant: Plant, split: list[dict]) -> np.ndarray:

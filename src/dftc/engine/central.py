@@ -7,20 +7,24 @@ Two users, both labelled as not decentralized wherever they are reported:
   plant with the nominal model predicts dq(t_k) from dq(t_{k-1}) by the trapezoidal rule on the
   fault-free accelerations; the misprediction, times M(q), is the fault torque, low-passed with
   the bandwidth K of the torque-sensor level (docs/derivation.md, D17).
+* observer level ``momentum``: the generalized-momentum residual of the whole arm on the nominal model
+  (De Luca & Mattone 2003), r = K (M(q) dq - p0 - int (u + C^T dq - G - F + r) dt), a first-order lag
+  of the fault torque with bandwidth K that needs no acceleration (D25, ``momentum_residual``).
 * controller ``computed_torque`` with the nominal model: u = M(q) (ddq_d + KD de + KP e) + C dq + G + F.
 
-Both use the fault-free accelerations a(q, dq, tau) = a0 + M^-1 tau of Eq (1), which the plant
+All use the fault-free accelerations a(q, dq, tau) = a0 + M^-1 tau of Eq (1), which the plant
 gives column by column (it is linear in tau). Nothing here raises: where M(q)^-1 is not positive
 definite or not finite (a diverging state) the results are NaN, and the loop stops on the
 non-finite command or estimate they give.
 """
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from dftc.engine import layout as L
 from ..robot.chain import _cholesky_solve_inplace
-from ..robot.plant import accelerations
+from ..robot.plant import accelerations, mass_matrix_rate
 
 
 @njit(cache=True, error_model="numpy")
@@ -106,3 +110,33 @@ def accel_with(Minv, a0, u, out):
         for j in range(n):
             acc += Minv[i, j] * u[j]
         out[i] = acc
+
+
+@njit(cache=True, error_model="numpy")
+def momentum_residual(model_cf, model_chain, work, jp, q, dq, u, Ts, first, cw, mw, r):
+    """The momentum residual ``r`` of this sample (D25), after ``before_modules`` left M(q) and
+    a0 = M^-1 (-C dq - G - F) at (q, dq) in ``cw``; ``u`` is the torque held since the last sample.
+
+    beta = C^T dq - G - F = dM/dt dq + M a0 (as M a0 = -C dq - G - F and dM/dt = C + C^T). The integral
+    I_k = I_{k-1} + Ts (u + (beta_{k-1} + beta_k) / 2 + r_{k-1}) starts at I_0 = p_0 = M(q_0) dq_0, and
+    r_k = K_d (M(q_k) dq_k - I_k) with K_d = (1 - exp(-K Ts)) / Ts: a fault torque f constant over the
+    periods gives r_k = f (1 - exp(-K t)) at the samples, t from the period it starts in. ``mw`` holds
+    (I, beta_{k-1}); ``col`` and ``res`` of ``cw`` are work."""
+    a0, col, a_prev, dq_prev, res, Minv, M, A = cw
+    mo_int, beta_prev = mw
+    n = q.shape[0]
+    mass_matrix_rate(model_cf, model_chain, q, dq, A, work, res)
+    for i in range(n):
+        p = 0.0
+        for j in range(n):
+            res[i] += M[i, j] * a0[j]
+            p += M[i, j] * dq[j]
+        col[i] = p
+    for i in range(n):
+        if first:
+            mo_int[i] = col[i]
+            r[i] = 0.0
+        else:
+            mo_int[i] += Ts * (u[i] + 0.5 * (beta_prev[i] + res[i]) + r[i])
+            r[i] = -np.expm1(-jp[i, L.MOMENTUM_BW] * Ts) / Ts * (col[i] - mo_int[i])
+        beta_prev[i] = res[i]

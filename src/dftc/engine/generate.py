@@ -172,13 +172,14 @@ def loops() -> Loops:
     add = recompile(faults_mod.add_fault_torques, {"fault_torque": d["fault_torque"]}, None)
     deriv = recompile(loop._derivative, {"add_fault_torques": add}, None)
     sensed = recompile(loop.sensed_torques, {"_derivative": deriv}, key)
+    truth = recompile(loop.true_fault_torques, {"add_fault_torques": add}, key)
     step = recompile(joint.joint_step, {"observe": d["observe"], "observe_update": d["observe_update"],
                                           "control": d["control"]}, key)
     # without numba's reference counting (about twice as fast) unless a component step needs it
     counted = any(_allocates(c) for c in modular)
     packed = recompile(joint.joint_step_packed, {"joint_step": step}, key, _nrt=counted)
-    run = recompile(loop.run_loop, {"joint_step": step, "_derivative": deriv, "sensed_torques": sensed}, key,
-                     _nrt=counted)
+    run = recompile(loop.run_loop, {"joint_step": step, "_derivative": deriv, "sensed_torques": sensed,
+                                    "true_fault_torques": truth}, key, _nrt=counted)
     run = recompile(loop.run_borrowed, {"run_loop": run}, key)
     made = Loops(key, lay, run, step, packed, sensed, add, src)
     _made[key] = made

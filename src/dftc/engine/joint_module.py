@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from dftc.components import registry
+from dftc.components.declare import FAULT_CENTRES
 from dftc.engine import layout as L
 from dftc.engine.generate import loops
 from dftc.engine import joint as J
@@ -39,7 +40,7 @@ class JointModule:
         self.state = self._buf[self._meta[J.PK_X]:self._meta[J.PK_X + 1]]
         obs = registry.components("observer")[int(self.params[L.OBS_LEVEL])]
         ctrl = registry.components("controller")[int(self.params[L.CTRL_KIND])]
-        needs = (obs.needs_torque_sensor, obs.centre == "fault", ctrl.centre == "torque")
+        needs = (obs.needs_torque_sensor, obs.centre in FAULT_CENTRES, ctrl.centre == "torque")
         self._needs = needs if any(needs) else ()
 
     def reset(self, q0: float, dq0: float) -> None:
@@ -52,7 +53,7 @@ class JointModule:
         """Run one sample with this joint's own signals; returns the torque command [N m].
 
         ``tau_s``: the sensed output torque (needed at observer level torque_sensor); ``fa_given``:
-        the centralized oracle's estimate (level oracle); ``u_given``: the centralized
+        the centralized unit's fault value (levels oracle, momentum, truth); ``u_given``: the centralized
         computed-torque command (controller kind computed_torque)."""
         if self._needs and None in (tau_s if self._needs[0] else 0.0, fa_given if self._needs[1] else 0.0,
                                     u_given if self._needs[2] else 0.0):

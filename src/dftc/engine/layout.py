@@ -18,13 +18,13 @@ from dataclasses import dataclass
 from numba import njit
 
 from dftc.components import dsmo, dual_loop, local_model, pid, smc, torque_sensor
-from dftc.components.declare import RECORDED, Component
+from dftc.components.declare import FAULT_CENTRES, RECORDED, Component
 
 OBS_LEVEL = 0      # the module's observer: its code among the registered observers
 CTRL_KIND = 1      # the module's controller
 REC = 2            # the state columns of RECORDED, as floats (a column of zeros where none)
 NEEDS_TAU = REC + len(RECORDED)   # 1: the module's observer reads its output-torque sensor
-GIVEN_FAULT = NEEDS_TAU + 1       # 1: its observer is handed the centralized unit's fault estimate
+GIVEN_FAULT = NEEDS_TAU + 1       # which fault value the centralized unit hands its observer (0: none)
 GIVEN_TORQUE = NEEDS_TAU + 2      # 1: its controller is handed the centralized computed torque
 MODEL_START = NEEDS_TAU + 3
 MODEL_END = MODEL_START + len(local_model.MODEL)
@@ -105,6 +105,7 @@ def _s(kind, name, k):
 KAPPA1, KAPPA2, SIGMA, ETA_FO, ETA_GO, ETA_PO, LAMBDA, PO_MAX = (_p("observer", "local", k) for k in range(8))
 OBS_BW = _p("observer", "torque_sensor", 0)
 ORACLE_BW = _p("observer", "oracle", 0)
+MOMENTUM_BW = _p("observer", "momentum", 0)
 K1, K2, RHO1, RHO2, MU, ETA_F, ETA_G, ETA_P, PHI, P_DEADZONE, P_MAX, COMPENSATE = (
     _p("controller", "dftc", k) for k in range(len(dual_loop.PARAMS)))
 PID_KP, PID_KI, PID_KD = (_p("controller", "pid", k) for k in (pid.KP, pid.KI, pid.KD))
@@ -118,7 +119,14 @@ INT_EP, INT_EV, S_P, S_V, UC = (_s("controller", "dftc", k) for k in range(len(d
 PID_INT = _s("controller", "pid", pid.PID_INT)
 WEIGHTS = _B.weight_start
 
-OBS_LOCAL, OBS_TORQUE_SENSOR, OBS_ORACLE = 0, 1, 2
+OBS_LOCAL, OBS_TORQUE_SENSOR, OBS_ORACLE, OBS_MOMENTUM, OBS_TRUTH = 0, 1, 2, 3, 4
+# the GIVEN_FAULT column: 1 + the place of the observer's centre in declare.FAULT_CENTRES
+GIVEN_MODEL, GIVEN_MOMENTUM, GIVEN_TRUTH = 1.0, 2.0, 3.0
+
+
+def given_fault(centre) -> float:
+    """The GIVEN_FAULT value of an observer labelled ``centre`` (0: it is handed nothing)."""
+    return float(FAULT_CENTRES.index(centre) + 1) if centre in FAULT_CENTRES else 0.0
 CTRL_DFTC, CTRL_PID, CTRL_COMPUTED_TORQUE, CTRL_SMC = 0, 1, 2, 3
 
 

@@ -8,8 +8,9 @@ from their onset step on (faults.onset_step).
 
 Beyond each joint's own signals the loop supplies only what the scenario's observer level and
 controller ask for: the sensed output torque of each module (observer level torque_sensor:
-tau_s = u + f_a - F - J ddq at the end of the last step), and the centralized oracle estimate or
-computed torque (engine/central.py), which need the whole arm's state and model.
+tau_s = u + f_a - F - J ddq at the end of the last step), the centralized oracle estimate, momentum
+residual or computed torque (engine/central.py), which need the whole arm's state and model, and at
+level truth the plant's own fault torque at the sample (``true_fault_torques``, D26).
 
 The plant is the truth; the modules' parameter rows and the centralized unit use the nominal
 model (engine/arm_model.py). Each module reads its joint through its sensors and acts through its
@@ -65,6 +66,18 @@ def sensed_torques(plant_cf, plant_chain, work, friction, faults, step, t, q, dq
         tau_s[i] = work[work.shape[0] - n + i] - armature[i] * ddq[i]
 
 
+@njit(cache=True, error_model="numpy")
+def true_fault_torques(faults, step, t, q, dq, held, tau, f_true):
+    """What observer level truth is handed (D26): the fault torque of plant step ``step`` (the one
+    that ends at the sample) at time t and the true state, on the torque ``held`` over that step:
+    f_true = (held + faults) - held, as the recorded f_a is taken (``_record``)."""
+    for i in range(q.shape[0]):
+        tau[i] = held[i]
+    add_fault_torques(faults, step, t, q, dq, tau)
+    for i in range(q.shape[0]):
+        f_true[i] = tau[i] - held[i]
+
+
 @njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
 def run_loop(arm, model, faults, traj, modules, grid, record, arena):
     """Run grid.n_steps plant steps of size grid.dt; returns (n_recorded, steps_done, status, bad_joint).
@@ -101,7 +114,7 @@ def run_loop(arm, model, faults, traj, modules, grid, record, arena):
     bases = bases_of(networks, scratch)       # the modules' RBF work rows, one set shared in turn
     (q, dq, u, qd_now, tau, qs, dqs, k1v, k2q, k2v, k3q, k3v, k4q, k4v, armature, qm, dqm, taum, u_then, u_next,
      command, act, held, tau_s, ddq_s, f_oracle, u_ct, dqd_now, ddqd_now, a0, col, a_prev, dq_prev,
-     res) = _vectors(arena, n)
+     res, mo_int, beta_prev) = _vectors(arena, n)
     sensor_state = arena[at:at + 3 * n].reshape((n, 3))
     at += 3 * n
     hist = arena[at:at + 3 * n * depth].reshape((3, n, depth))
@@ -119,10 +132,14 @@ def run_loop(arm, model, faults, traj, modules, grid, record, arena):
     # what the observer levels and controllers need beyond each joint's own signals
     sense = False      # some module reads its output torque sensor
     oracle = False     # the centralized observer runs
+    momentum = False   # the centralized momentum observer runs
+    truth = False      # the modules are handed the true fault torque
     central_ctrl = False  # centralized computed torque
     for i in range(n):
         sense = sense or jp[i, L.NEEDS_TAU] != 0.0
-        oracle = oracle or jp[i, L.GIVEN_FAULT] != 0.0
+        oracle = oracle or jp[i, L.GIVEN_FAULT] == L.GIVEN_MODEL
+        momentum = momentum or jp[i, L.GIVEN_FAULT] == L.GIVEN_MOMENTUM
+        truth = truth or jp[i, L.GIVEN_FAULT] == L.GIVEN_TRUTH
         central_ctrl = central_ctrl or jp[i, L.GIVEN_TORQUE] != 0.0
     _armature(plant_chain, armature)   # the plant's rotor inertias, on the motor side of each sensor
     # the modules' hardware: imperfect sensors, actuators with a torque loop (rows of zeros: ideal)
@@ -162,10 +179,15 @@ def run_loop(arm, model, faults, traj, modules, grid, record, arena):
                     taum[i] = tau_s[i]
                     u_then[i] = u[i]
                     u_next[i] = np.nan
-            if oracle or central_ctrl:
+            if oracle or central_ctrl or momentum:
                 central.before_modules(model_cf, model_chain, work, model_friction, jp, qm, dqm, u_then, qd_now,
                                        dqd_now, ddqd_now, Ts, sample == 0, oracle, central_ctrl, cw, tau,
                                        f_oracle, u_ct)
+            if momentum:
+                central.momentum_residual(model_cf, model_chain, work, jp, qm, dqm, u_then, Ts, sample == 0, cw,
+                                          (mo_int, beta_prev), f_oracle)
+            if truth:       # the fault torque at the sample, of the step that ends there, on its torque
+                true_fault_torques(faults, k - 1, t, q, dq, held, tau, f_oracle)
             for i in range(n):                     # each joint module, on its own signals
                 u[i] = joint_step(jp[i], js[i], JointInputs(qm[i], dqm[i], qd_now[i], dqd_now[i], ddqd_now[i],
                                                             taum[i], f_oracle[i], u_ct[i], u_then[i], u_next[i]),
@@ -233,12 +255,12 @@ def _armature(chain, out):
         out[i] = chain[7][i]
 
 
-_N_VECTORS = 34      # the loop's work vectors of n entries (_vectors)
+_N_VECTORS = 36      # the loop's work vectors of n entries (_vectors)
 
 
 @njit(cache=True)
 def _vectors(arena, n):
-    """The first _N_VECTORS * n entries of ``arena`` as 34 vectors of n."""
+    """The first _N_VECTORS * n entries of ``arena`` as 36 vectors of n."""
     return (arena[0:n], arena[n:2 * n], arena[2 * n:3 * n], arena[3 * n:4 * n], arena[4 * n:5 * n],
             arena[5 * n:6 * n], arena[6 * n:7 * n], arena[7 * n:8 * n], arena[8 * n:9 * n], arena[9 * n:10 * n],
             arena[10 * n:11 * n], arena[11 * n:12 * n], arena[12 * n:13 * n], arena[13 * n:14 * n],
@@ -246,7 +268,8 @@ def _vectors(arena, n):
             arena[18 * n:19 * n], arena[19 * n:20 * n], arena[20 * n:21 * n], arena[21 * n:22 * n],
             arena[22 * n:23 * n], arena[23 * n:24 * n], arena[24 * n:25 * n], arena[25 * n:26 * n],
             arena[26 * n:27 * n], arena[27 * n:28 * n], arena[28 * n:29 * n], arena[29 * n:30 * n],
-            arena[30 * n:31 * n], arena[31 * n:32 * n], arena[32 * n:33 * n], arena[33 * n:34 * n])
+            arena[30 * n:31 * n], arena[31 * n:32 * n], arena[32 * n:33 * n], arena[33 * n:34 * n],
+            arena[34 * n:35 * n], arena[35 * n:36 * n])
 
 
 @njit(cache=True)

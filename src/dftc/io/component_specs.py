@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from dftc.components import registry
 from dftc.components.local_model import USE
-from dftc.io.schema import MAX_MAGNITUDE, REGIMES, REQUIRED, boolean, choice, defaults, num, sub, text, vector
+from dftc.io.schema import (LEVEL_ALIASES, MAX_MAGNITUDE, REGIMES, REQUIRED, boolean, choice, defaults, num, sub,
+                            text, vector)
 
 # the key order of the built-in tables as written out (Scenario.to_dict)
 _OBSERVER_ORDER = ("kappa1", "kappa2", "sigma", "eta_f", "eta_g", "eta_p", "lambda", "theta_p_max", "level",
@@ -55,7 +56,7 @@ def specs() -> dict:
     if key in _cache:
         return _cache[key]
     obs, ctrl = registry.components("observer"), registry.components("controller")
-    observer = {"level": (choice(*(c.name for c in obs)), "local")}
+    observer = {"level": (choice(*(c.name for c in obs), *LEVEL_ALIASES), "local")}
     controller = {"kind": (choice(*(c.name for c in ctrl)), "dftc"), "regime": (choice(*REGIMES), "paper")}
     declared = {"observer": {}, "controller": {}}
     _merge(controller, declared["controller"], USE, "controller")

@@ -56,7 +56,7 @@ def _docs(kind: str, table_name: str) -> dict:
     out = {}
     for c in registry.components(kind):
         if c.table == table_name:
-            out.update({p.name: p.doc for p in c.params})
+            out.update({p.name: p.described for p in c.params})
     return out
 
 
@@ -95,7 +95,7 @@ def _faults(sp: dict) -> dict:
     kinds = []
     for c in registry.components("fault"):
         spec = {**S.FAULT_BASE, "kind": (S.choice(c.name), S.REQUIRED), **sp["fault_kinds"][c.name]}
-        t = table(spec, {p.name: p.doc for p in c.params})
+        t = table(spec, {p.name: p.described for p in c.params})
         t["description"] = c.doc
         if c.name == "expression":        # the kind may be left out where an expression is given
             t["required"] = [k for k in t["required"] if k != "kind"]
@@ -115,7 +115,7 @@ def scenario_schema() -> dict:
     components = {"type": "object", "additionalProperties": False, "properties": {}}
     for c in registry.components():
         if c.table.startswith("components."):
-            t = table(getattr(sp["components"][c.name][0], "spec", {}), {p.name: p.doc for p in c.params})
+            t = table(getattr(sp["components"][c.name][0], "spec", {}), {p.name: p.described for p in c.params})
             t["description"] = f"{c.kind} {c.name}: {c.doc}"
             components["properties"][c.name] = t
     props = {

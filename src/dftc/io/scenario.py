@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from dftc.components import expr
+from dftc.components import expr, registry
+from dftc.components.torque_sensor import BANDWIDTH
 from dftc.io import component_specs, realism
 from dftc.io.frozen import FrozenList, freeze, thaw
 from dftc.io.robot_table import robot_table as _robot
@@ -21,7 +22,7 @@ from dftc.io.scenario_paths import set_path as _set_path
 from dftc.io.textio import read_text
 from dftc.io.schema import (FAULT_BASE, FDI, FRICTION,  # noqa: F401
     GRAVITY_VECTOR, JOINT_MODULE, JOINT_PROPS, LINK_MODULE, MAX_FAULTS, MAX_FILE_BYTES, MAX_JOINTS, MAX_MODULES,
-    MAX_NAME, MAX_STEPS, NETWORKS, OBSERVER_LEVELS, PLACEMENT, MAX_RUN, MAX_SEED, REGIMES, REQUIRED,
+    LEVEL_ALIASES, MAX_NAME, MAX_STEPS, NETWORKS, OBSERVER_LEVELS, PLACEMENT, MAX_RUN, MAX_SEED, REGIMES, REQUIRED,
     ROBOT_MODELS, SIMULATION, TOP, TRAJECTORY, ScenarioError, check_tree, choice, defaults, limit, list_of_tables,
     name as check_name, record_bytes, recording, show, integer, sub, table, text)
 
@@ -219,7 +220,8 @@ def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
 
     spec = component_specs.specs()
     observer = table("observer", raw.get("observer", {}), spec["observer"])
-    if observer["level"] in ("torque_sensor", "oracle") and observer["bandwidth"] * simulation["control_period"] > 1.0:
+    observer["level"] = LEVEL_ALIASES.get(observer["level"], observer["level"])   # model_based: the oracle
+    if _uses_bandwidth(observer["level"]) and observer["bandwidth"] * simulation["control_period"] > 1.0:
         raise ScenarioError(f"observer.bandwidth: must be at most 1 / control_period = "
                             f"{1.0 / simulation['control_period']:g} 1/s, got {observer['bandwidth']:g}")
     ct_raw = raw.get("controller", {})
@@ -353,3 +355,8 @@ def name_or_file(what: str, ref: str, names: tuple, by_name, by_path):
     if not Path(ref).exists() and not ref.endswith(".toml") and "/" not in ref:
         raise ScenarioError(f"{what}: {show(ref)} is neither a file nor a shipped {what} (shipped: {', '.join(names)})")
     return by_path(ref)
+
+
+def _uses_bandwidth(level: str) -> bool:
+    """The observer at ``level`` reads observer.bandwidth (its bound, 1 / control_period, applies)."""
+    return BANDWIDTH in registry.get("observer", level).params

@@ -16,7 +16,8 @@ from numba import njit, types
 from numba.extending import overload
 
 from .chain import Chain, forward_dynamics, gravity_vector, mass_matrix, workspace_size
-from .closed_form import config_a_chain, config_a_params, two_link_forward_dynamics
+from .closed_form import config_a_chain, config_a_params, two_link_C, two_link_forward_dynamics
+from .coriolis import mass_matrix_derivatives
 from .config_b import config_b_chain
 from .friction import plant_friction
 
@@ -117,6 +118,47 @@ def _forward(cf_params, chain, q, dq, net, ddq, work):
         forward_dynamics(chain[0], chain[1], chain[2], chain[3], chain[4], chain[5], chain[6], chain[7],
                          q, dq, net, ddq, work)
     return serial_chain
+
+
+@njit(cache=True, inline="always")
+def _rate_closed_form(cf_params, q, dq, C, out):
+    two_link_C(cf_params, q, dq, C)
+    for i in range(q.shape[0]):
+        acc = 0.0
+        for j in range(q.shape[0]):
+            acc += (C[i, j] + C[j, i]) * dq[j]
+        out[i] = acc
+
+
+@njit(cache=True, inline="always")
+def _rate_chain(chain, q, dq, work, out):
+    n = q.shape[0]
+    at = n * n + 70 * n       # workspace.py: dM, the last n^3 entries of the n^3 + n^2 + 70 n
+    dM = work[at:at + n * n * n].reshape((n, n, n))
+    mass_matrix_derivatives(chain[0], chain[1], chain[2], chain[3], chain[4], chain[5], q, dM, work)
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            for k in range(n):
+                acc += dM[i, j, k] * dq[k] * dq[j]
+        out[i] = acc
+
+
+def mass_matrix_rate(cf_params, chain, q, dq, C, work, out):
+    """out = dM/dt dq = (C + C^T) dq of Eq (1) (the constant armature does not enter): from the closed
+    form's C where ``chain`` is None (``C`` (n, n) is work), else from the chain's analytic dM/dq_k in
+    the dM block of ``work`` (a chain workspace). Compiled, the type of ``chain`` chooses (as ``forward``)."""
+    if chain is None:
+        _rate_closed_form(cf_params, q, dq, C, out)
+    else:
+        _rate_chain(chain, q, dq, work, out)
+
+
+@overload(mass_matrix_rate, inline="always")
+def _mass_matrix_rate(cf_params, chain, q, dq, C, work, out):
+    if isinstance(chain, types.NoneType):
+        return lambda cf_params, chain, q, dq, C, work, out: _rate_closed_form(cf_params, q, dq, C, out)
+    return lambda cf_params, chain, q, dq, C, work, out: _rate_chain(chain, q, dq, work, out)
 
 
 @njit(cache=True, inline="always")

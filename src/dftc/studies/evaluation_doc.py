@@ -69,9 +69,15 @@ def _what_is_compared(info: dict) -> list[str]:
         "- `torque_sensor`, decentralized: a momentum observer on the module's own output-torque sensor; it "
         "needs a joint torque sensor in each module.",
         "- `oracle`, **centralized**: the fault torque from the whole arm's model and every joint's state "
-        "(position, velocity, torque), a model-based reference for observers without torque sensing.",
+        "(position, velocity, torque), a model-based reference for observers without torque sensing "
+        "(scenario level `model_based`, docs/derivation.md D17).",
+        "- `momentum`, **centralized**: the generalized-momentum residual of the whole arm on the nominal model, "
+        "a first-order lag of every joint's fault with no acceleration (D25).",
+        "- `truth`, **centralized**: the plant's true fault torque at the sample, the upper bound of what "
+        "compensation can buy (D26).",
         "",
-        "Column `decentralized` is false for the oracle observer or the computed-torque controller. Each of the "
+        "Column `decentralized` is false for the oracle, momentum and truth observers or the computed-torque "
+        "controller. Each of the "
         f"{len(variants())} variants also runs without its faults (the fault-free twin): it sets the "
         "detection thresholds (analysis/fdi.py) and the fault-free column `post_pre_ratio_fault_free`.",
         "",

@@ -12,7 +12,7 @@ from pathlib import Path
 from dftc.io import realism
 from dftc.studies.regimes import controllers, observers
 from dftc.io.scenario import SHIPPED, Scenario, load as load_scenario, name_or_file, packaged, read_toml, shipped
-from dftc.io.schema import (MAX_SEED, REGIMES, ScenarioError, check_tree, integer,
+from dftc.io.schema import (LEVEL_ALIASES, MAX_SEED, REGIMES, ScenarioError, check_tree, integer,
     name as check_name, num, show, text)
 
 from dftc.studies.campaign.expand import check_runs, count
@@ -121,7 +121,7 @@ def _is_sampler(path, v) -> bool:
 def _axes(data, random: bool) -> tuple[dict, tuple]:
     if not isinstance(data, dict):
         raise ScenarioError(f"axes: expected a table, got {show(data)}")
-    checks = {"controller": _choice(controllers()), "observer": _choice(observers()), "regime": _choice(REGIMES),
+    checks = {"controller": _choice(controllers()), "observer": _choice((*observers(), *LEVEL_ALIASES)), "regime": _choice(REGIMES),
               "preset": _choice(realism.PRESETS_NAMES), "seed": integer(0, MAX_SEED),
               "fault_kind": _choice(FAULT_KINDS), "fault_joint": _joint, "fault_onset": num(0.0, 3600.0)}
     axes, paths = {}, []
