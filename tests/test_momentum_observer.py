@@ -26,10 +26,11 @@ def _scenario(name, level, duration, faults, controller="pid", regime="paper", *
     return from_dict(raw)
 
 
-@pytest.mark.parametrize("name", ["paper_config_b", "modular_3dof"])
+@pytest.mark.parametrize("name", ["paper_config_a", "paper_config_b", "modular_3dof"])
 def test_the_model_terms_match_pinocchio(name):
     """M(q) dq (the centralized unit's M, inverted from the forward dynamics), dM/dt dq and
-    beta = C^T dq - G = dM/dt dq + M a0 against Pinocchio's crba, Coriolis matrix and gravity."""
+    beta = C^T dq - G = dM/dt dq + M a0 against Pinocchio's crba, Coriolis matrix and gravity
+    (configuration A: the closed form's C, against Pinocchio on its chain)."""
     model = build(shipped(name)).model
     n = model.n
     cf, chain = model.compiled()
@@ -54,14 +55,17 @@ def test_the_model_terms_match_pinocchio(name):
         assert np.linalg.norm(beta - (C.T @ dq - g)) <= 1e-9 * np.linalg.norm(C.T @ dq - g)
 
 
-@pytest.mark.parametrize("joint", [1, 2])
-def test_the_residual_follows_a_bias_as_the_first_order_lag(joint):
-    """paper_config_b, ideal, no noise, PID: a bias F on one joint from an onset on the grid. The
-    first sample whose period holds the fault is k0 + 1; from there r = F (1 - exp(-K (t - onset))).
-    Measured: error 1.4e-6 F at most on the faulty joint, healthy joints below 1.5e-3 F, 1e-3 F before the
-    onset (the friction's Coulomb transition, velocity scale 0.01 rad/s, is steep within a period)."""
+@pytest.mark.parametrize("name, joint, tol", [("paper_config_b", 1, 1e-5), ("paper_config_b", 2, 1e-5),
+                                             ("paper_config_a", 2, 1e-4)])
+def test_the_residual_follows_a_bias_as_the_first_order_lag(name, joint, tol):
+    """Ideal, no noise, PID: a bias F on one joint from an onset on the grid. The first sample whose
+    period holds the fault is k0 + 1; from there r = F (1 - exp(-K (t - onset))). Measured error on the
+    faulty joint, at most: 1.4e-6 F (configuration B), 2.5e-5 F (A, where joint 2 passes through
+    0.003 rad/s); healthy joints below 1.5e-3 F, 1e-3 F before the onset. What is left is the
+    trapezoidal rule on beta within a period, largest where the friction's Coulomb transition (velocity
+    scale 0.01 rad/s) is steep."""
     F, onset = 5.0, 0.5
-    sc = _scenario("paper_config_b", "momentum", 1.0, [{"joint": joint, "onset": onset, "kind": "bias", "value": F}])
+    sc = _scenario(name, "momentum", 1.0, [{"joint": joint, "onset": onset, "kind": "bias", "value": F}])
     tr = simulate(sc)
     assert tr.completed
     K, Ts = sc.observer["bandwidth"], sc.simulation["control_period"]
@@ -70,9 +74,9 @@ def test_the_residual_follows_a_bias_as_the_first_order_lag(joint):
     after = m >= 1
     want = np.where(after, F * (1.0 - np.exp(-K * np.maximum(m, 0) * Ts)), 0.0)
     err = np.abs(tr.f_a_hat[:, joint - 1] - want)
-    assert np.max(err[after]) <= 1e-5 * F
+    assert np.max(err[after]) <= tol * F
     assert tr.f_a_hat[k0 + 1, joint - 1] == pytest.approx(F * -np.expm1(-K * Ts), rel=1e-4)
-    assert np.max(err[m * Ts >= 1.0 / K]) <= 1e-5 * F            # well inside 2 % of the step after 1/K
+    assert np.max(err[m * Ts >= 1.0 / K]) <= tol * F             # well inside 2 % of the step after 1/K
     others = [i for i in range(sc.n_joints) if i != joint - 1]
     assert np.max(np.abs(tr.f_a_hat[after][:, others])) <= 5e-3 * F
     assert np.max(np.abs(tr.f_a_hat[~after])) <= 5e-3 * F         # fault-free: r ~ 0 before the onset

@@ -74,6 +74,7 @@ def expected_row(i: int) -> dict:
         "KAPPA1": ob["kappa1"], "KAPPA2": ob["kappa2"], "SIGMA": ob["sigma"], "ETA_FO": ob["eta_f"],
         "ETA_GO": ob["eta_g"], "ETA_PO": ob["eta_p"], "LAMBDA": ob["lambda"], "PO_MAX": ob["theta_p_max"],
         "OBS_LEVEL": L.OBS_TORQUE_SENSOR, "OBS_BW": ob["bandwidth"], "ORACLE_BW": ob["bandwidth"],
+        "MOMENTUM_BW": ob["bandwidth"],
         "NEEDS_TAU": 1.0, "GIVEN_FAULT": 0.0, "GIVEN_TORQUE": 0.0,     # the torque-sensor level reads its sensor
         "K1": ct["k1"], "K2": ct["k2"], "RHO1": ct["rho1"], "RHO2": ct["rho2"], "MU": ct["mu"],
         "ETA_F": ct["eta_f"], "ETA_G": ct["eta_g"], "ETA_P": ct["eta_p"], "PHI": ct["boundary_layer"],
