@@ -100,3 +100,15 @@ def test_momentum_runs_beside_the_others_in_compare_and_campaigns():
 def test_the_bandwidth_bound_applies_to_the_momentum_level():
     with pytest.raises(ScenarioError, match=r"observer.bandwidth: must be at most 1 / control_period"):
         _scenario("paper_config_b", "momentum", 1.0, [], bandwidth=2e4)
+
+
+def test_detection_and_isolation_read_the_momentum_residual():
+    """fdi uses the module's estimate as its residual: with the momentum level the bias on joint 2 of
+    configuration B (PID) is detected, isolated to joint 2, with no false alarm (thresholds from the
+    fault-free twin). Measured: 0.9 ms after the onset (truth: 0.2 ms; local isolates joint 3)."""
+    from dftc.analysis import fdi
+    faulty = _scenario("paper_config_b", "momentum", 1.5, [{"joint": 2, "onset": 1.0, "kind": "bias", "value": 5.0}])
+    twin = _scenario("paper_config_b", "momentum", 1.5, [])
+    rep = fdi.report(simulate(faulty), simulate(twin), dict(faulty.fdi))
+    assert rep["isolated_joint"] == 2 and rep["false_alarms"] == 0
+    assert 0.0 < rep["joints"][1]["detection_delay"] < 0.005
