@@ -6,7 +6,7 @@ f_a_hat[k] = fl(fl(u_a[k-1] + f(t_k, q_k, dq_k)) - u_a[k-1]), with u_a[k-1] the 
 torque over the last period (the trace's u_actuator of sample k-1); the recorded f_a[k] is the same
 fault torque f taken on the new command, fl(fl(u_a[k] + f) - u_a[k]). For faults that do not read
 the torque (bias, incipient, any function of t, q, dq) the two differ by the rounding of the sum
-only, at most one ulp of |u_a| + |f| each; at the onset sample itself f_a_hat is 0 (the step that
+only, by at most 2^-51 (|u_a[k-1]| + |u_a[k]| + |f|); at the onset sample itself f_a_hat is 0 (the step that
 ends there has no fault yet) and f_a the fault."""
 import numpy as np
 import pytest

@@ -10,7 +10,7 @@ JointSignals = namedtuple("JointSignals", (
     "q", "dq",            # the measured position [rad] and velocity [rad/s] of this joint
     "qd", "dqd", "ddqd",  # its reference and the reference's first two derivatives
     "tau_s",              # its sensed output torque [N m] (NaN where no observer reads it)
-    "given",              # what the centralized unit hands it (oracle estimate or computed torque; else 0)
+    "given",              # what the centralized unit hands it (declare.FAULT_CENTRES or computed torque; else 0)
     "u_last",             # the torque command held while this sample's measurement was taken
     "fa_last",            # the module's fault estimate of the last sample
     "fa_hat",             # the fault estimate of this sample (NaN while the observer runs)

@@ -3,9 +3,10 @@
 ``joint_step`` is what a joint module's processor runs once per sample period: its inputs are that
 joint's measured position and velocity, its own reference, its own parameter row and its own
 state row, and where its observer reads one, its own sensed output torque. Nothing about any
-other joint enters, which is the decentralized structure of the paper (Fig 1). The two labelled
-centralized components are handed a value computed outside the module: the oracle's fault
-estimate and the computed-torque command, both from engine/central.py.
+other joint enters, which is the decentralized structure of the paper (Fig 1). The components labelled
+centralized are handed a value computed outside the module: the oracle's fault estimate, the
+momentum residual and the computed-torque command (engine/central.py), or the plant's true fault
+torque (level truth, engine/loop.py).
 
 The module runs its observer (``observe``, with the observers it runs beside it), its controller
 (``control``) and then its observer's update (``observe_update``) through dispatchers that
@@ -63,7 +64,7 @@ def joint_step(p, x, inputs, networks, b, Ts):
     ``p`` and ``x`` are joint i's parameter and state rows (engine/layout.py); ``networks`` is
     Networks.arrays() and ``b`` its bases (``bases_of``); ``inputs`` (engine/inputs.py
     JointInputs) the joint's own signals: ``tau_s`` is the sensed output torque, ``fa_given`` /
-    ``u_given`` what the centralized unit hands an oracle observer / a computed-torque controller.
+    ``u_given`` what the centralized unit hands a centralized observer / a computed-torque controller.
     A module whose sensors lag by d samples pairs each measurement with its own command of then:
     ``u_then`` is the command held while this sample's measurement was taken (d = 0: the last
     one), ``u_next`` the one the next measurement will answer (NaN for d = 0: the command issued
