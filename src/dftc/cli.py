@@ -1,5 +1,6 @@
 """The command line: ``dftc run``, ``dftc reproduce``, ``dftc configurations``, ``dftc compare``,
-``dftc evaluate``, ``dftc robustness``, ``dftc campaign`` (and ``dftc campaign replay``), ``dftc validate``,
+``dftc evaluate``, ``dftc robustness``, ``dftc campaign`` (and ``dftc campaign replay``), ``dftc tune`` (and
+``dftc tune replay``), ``dftc validate``,
 ``dftc schema``, ``dftc components``.
 
 ``dftc --plugin MODULE_OR_FILE ...`` (repeatable) imports the user's plugin before the command runs,
@@ -16,6 +17,7 @@ import sys
 from pathlib import Path
 
 from dftc.cli_parser import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED, _parser, _replay_parser  # noqa: F401
+from dftc.cli_tune import tune_command, tune_replay
 from dftc.io.textio import one_line
 
 def _campaign(args) -> int:
@@ -153,15 +155,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"dftc: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     replaying = argv[:2] == ["campaign", "replay"]
-    args = None if replaying else _parser().parse_args(argv)
+    tune_replaying = argv[:2] == ["tune", "replay"]
+    args = None if replaying or tune_replaying else _parser().parse_args(argv)
     from dftc.engine.batch import BatchError, check_threads
     from dftc.studies.outputs import OutputError
     from dftc.io.scenario import ScenarioError
     try:
         if replaying:
             return _replay(argv[2:])
+        if tune_replaying:
+            return tune_replay(argv[2:])
         if args.command == "campaign":
             return _campaign(args)
+        if args.command == "tune":
+            return tune_command(args)
         check_threads(getattr(args, "threads", None))   # every command that takes --threads
         _outputs(args)
         if args.command == "schema":

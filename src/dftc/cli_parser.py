@@ -94,6 +94,22 @@ def _parser() -> argparse.ArgumentParser:
                     help="keep trace.npz and metrics.json of these run ids (e.g. 0,5,10-20) in DIR/traces/")
     cg.add_argument("--docs", default=None, help="also write CAMPAIGNS.md and figures/campaign/ into this folder")
     cg.add_argument("--quiet", action="store_true", help="no progress bar (it is drawn only on a terminal)")
+    tu = sub.add_parser("tune", help="tune gains with Optuna on Dask: FILE --out DIR (or: tune replay DIR TRIAL)",
+                        description=(
+        "Run a tuning file (or a shipped one: " + ", ".join(_shipped_tunings()) + "): generations of trials "
+        "proposed by Optuna (TPE, CMA-ES, NSGA-II or random, seeded), each trial a campaign of the evaluation set "
+        "on a Dask LocalCluster (or --scheduler), then the best trial (or the Pareto front) and the file's own "
+        "gains on the held-out set; write DIR/report.md, results.json, best.toml and figures/. Rerunning the "
+        "same command after an interruption runs only what is missing. `dftc tune replay DIR TRIAL` re-runs "
+        "one trial and checks its rows."))
+    tu.add_argument("tuning", help="tuning file (.toml) or a shipped tuning's name")
+    tu.add_argument("--out", required=True, help="the tune's folder")
+    tu.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (tcp://host:8786); "
+                    "default: start a LocalCluster")
+    tu.add_argument("--workers", type=_positive, default=None,
+                    help="worker processes of the LocalCluster (default: one per core)")
+    tu.add_argument("--restart", action="store_true", help="discard a different tune in DIR and start over")
+    tu.add_argument("--quiet", action="store_true", help="no progress bar and no line per generation")
     sc_ = sub.add_parser("schema", help="print the JSON Schema of scenario files (registered components included)",
                          description="The JSON Schema (draft 2020-12) of a scenario file, from the same declarations "
                                      "the scenario check uses; docs/scenario.schema.json is this output.")
@@ -120,6 +136,25 @@ def _replay_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="where to write the run (default: DIR/replay)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     return p
+
+
+def _tune_replay_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="dftc tune replay", description=(
+        "Re-run every run of one trial of the tune in DIR in this process and compare its rows with the stored "
+        "ones (exit 1 if they differ); TRIAL is a trial number or 'base' (the file's own gains)."))
+    p.add_argument("dir", help="the tune's folder (--out of dftc tune)")
+    p.add_argument("trial", type=_trial, help="the trial number, or base")
+    p.add_argument("--held-out", action="store_true", help="replay its runs on the held-out set")
+    return p
+
+
+def _trial(text: str):
+    return "base" if text == "base" else _whole(text)
+
+
+def _shipped_tunings() -> tuple:
+    from dftc.studies.tune.spec import SHIPPED_TUNINGS
+    return SHIPPED_TUNINGS
 
 
 def _shipped_campaigns() -> tuple:

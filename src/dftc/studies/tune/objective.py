@@ -1,0 +1,140 @@
+"""A trial's objective, from its campaign rows alone (docs/TUNING_FILES.md, "The objective").
+
+Every term is dimensionless, zero at best, and capped at CAP, so that one diverged or chattering
+run cannot hide the others and a weighted sum stays finite. Over the trial's runs R, its faulty runs
+F (a fault on a joint) and its fault-free runs H:
+
+* ``recovery``: 1 - the share of R recovered (campaign ``recovered``);
+* ``tracking``: median over F of the faulty joint's post-onset tracking RMSE / recovery.tolerance;
+* ``worst_joint``: median over R of the largest joint's post tracking RMSE / recovery.tolerance;
+* ``estimate``: median over F of the fault estimate's NRMSE;
+* ``detection``: 1 - the share of F detected on the faulty joint and isolated to it;
+* ``delay``: median over F of the detection delay / ``delay_scale`` (a missed fault counts CAP);
+* ``chattering``: median over R of the largest joint's torque frequency / the actuator's bandwidth,
+  where a torque's frequency is that of the sinusoid with its total-variation rate and RMS,
+  TV / (4 sqrt(2) RMS) Hz (TV = 4 A f and RMS = A / sqrt(2) for A sin(2 pi f t)): above 1 the
+  command moves faster than the drive follows;
+* ``effort``: median over R of the largest joint's torque RMS [N m] (capped at 1e6; weight 0 by default).
+
+Constraints: runs that did not complete (their calibration runs included) and false alarms in
+the fault-free runs H, each at most the file's limit. A trial that breaks one is infeasible: it is
+told to the sampler with its violation (and, for one objective, the value plus PENALTY times the
+violation) and is never the best.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+CAP = 10.0
+PENALTY = 100.0
+EFFORT_CAP = 1e6       # N m: the effort term of a run without a finite torque
+TERMS = ("recovery", "tracking", "worst_joint", "estimate", "detection", "delay", "chattering", "effort")
+WEIGHTS = {"recovery": 2.0, "tracking": 1.0, "worst_joint": 1.0, "estimate": 0.5, "detection": 1.0, "delay": 0.5,
+           "chattering": 0.5, "effort": 0.0}
+
+
+def _num(x) -> float | None:
+    return None if x is None or not math.isfinite(float(x)) else float(x)
+
+
+def _capped(x, cap: float = CAP) -> float:
+    x = _num(x)
+    return cap if x is None else min(max(x, 0.0), cap)
+
+
+def _scaled(x, scale: float) -> float:
+    """x / scale, capped; CAP where x is missing or not finite."""
+    x = _num(x)
+    return CAP if x is None else _capped(x / scale)
+
+
+def _median(xs) -> float:
+    return float(np.median(xs)) if len(xs) else 0.0
+
+
+def frequency(torque_tv: float | None, torque_rms: float | None) -> float | None:
+    """Hz of the sinusoid with this total-variation rate and RMS (None without a torque)."""
+    tv, r = _num(torque_tv), _num(torque_rms)
+    if tv is None or r is None or not r > 0:
+        return None
+    return tv / (4.0 * math.sqrt(2.0) * r)
+
+
+def terms(runs: list[dict], joints: list[dict], tolerance: float, bandwidth: float, delay_scale: float) -> dict:
+    """The terms (module docstring) of one trial's rows; ``bandwidth`` in Hz."""
+    by_run: dict[int, list[dict]] = {}
+    for j in joints:
+        by_run.setdefault(j["run_id"], []).append(j)
+    faulty = [r for r in runs if r["faulty_joint"] is not None and r["fault_kind"] != "none"]
+
+    def joint_of(r, k):
+        return next((j for j in by_run.get(r["run_id"], []) if j["joint"] == k), {})
+
+    def worst(r, key):
+        vals = [_num(j.get(key)) for j in by_run.get(r["run_id"], [])]
+        return None if not vals or any(v is None for v in vals) else max(vals)
+
+    chatter = []
+    for r in runs:
+        fs = [frequency(j.get("torque_tv"), j.get("torque_rms")) for j in by_run.get(r["run_id"], [])]
+        chatter.append(CAP if not fs or any(f is None for f in fs) else _capped(max(fs) / bandwidth))
+    found = [bool(r["detected"]) and bool(r["isolated_correctly"]) for r in faulty]
+    delays = [_scaled(r["detection_delay"], delay_scale) if r["detected"] else CAP for r in faulty]
+    return {
+        "recovery": 1.0 - (sum(bool(r["recovered"]) for r in runs) / len(runs) if runs else 0.0),
+        "tracking": _median([_scaled(joint_of(r, r["faulty_joint"]).get("tracking_rmse_post"), tolerance)
+                             for r in faulty]),
+        "worst_joint": _median([_scaled(worst(r, "tracking_rmse_post"), tolerance) for r in runs]),
+        "estimate": _median([_capped(r["estimate_nrmse"]) for r in faulty]),
+        "detection": 1.0 - (sum(found) / len(found) if found else 1.0),
+        "delay": _median(delays),
+        "chattering": _median(chatter),
+        "effort": _median([_capped(worst(r, "torque_rms"), EFFORT_CAP) for r in runs]),
+    }
+
+
+def violations(runs: list[dict], constraints: dict) -> dict:
+    """{"diverged", "false_alarms", "violation"}: runs that did not complete or were not calibrated,
+    false alarms in the fault-free runs, and by how much they exceed the file's limits together."""
+    diverged = sum(1 for r in runs if not r["completed"] or not r["calibrated"])
+    alarms = sum(int(r["false_alarms"] or 0) for r in runs if r["fault_kind"] == "none" and r["calibrated"])
+    over = max(0, diverged - constraints["diverged"]) + max(0, alarms - constraints["false_alarms"])
+    return {"diverged": diverged, "false_alarms": alarms, "violation": float(over)}
+
+
+def weighted(t: dict, weights: dict) -> float:
+    """The single objective: sum of weight x term."""
+    return float(sum(weights[k] * t[k] for k in TERMS if weights.get(k)))
+
+
+def evaluate(runs: list[dict], joints: list[dict], tolerance: float, bandwidth: float, delay_scale: float,
+             weights: dict, objectives: tuple, constraints: dict) -> dict:
+    """A trial's result: its terms, its objective, its constraints and the values told to the sampler."""
+    t = terms(runs, joints, tolerance, bandwidth, delay_scale)
+    v = violations(runs, constraints)
+    j = weighted(t, weights)
+    feasible = v["violation"] == 0.0
+    if objectives:
+        told = [t[k] for k in objectives]
+    else:
+        told = [j if feasible else j + PENALTY * v["violation"]]
+    return {"terms": t, "objective": j, **v, "feasible": feasible, "values": told}
+
+
+def best(results: list[dict]) -> dict | None:
+    """The feasible trial of least objective (the first such in trial order); None if none is feasible."""
+    ok = [r for r in results if r["feasible"]]
+    return min(ok, key=lambda r: (r["objective"], r["number"])) if ok else None
+
+
+def front(results: list[dict], objectives: tuple) -> list[dict]:
+    """The feasible trials no other feasible trial dominates on ``objectives``, in trial order."""
+    ok = [r for r in results if r["feasible"]]
+
+    def dominates(a, b):
+        va, vb = [a["terms"][k] for k in objectives], [b["terms"][k] for k in objectives]
+        return all(x <= y for x, y in zip(va, vb)) and any(x < y for x, y in zip(va, vb))
+
+    return [r for r in ok if not any(dominates(o, r) for o in ok if o is not r)]

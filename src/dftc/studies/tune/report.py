@@ -1,0 +1,147 @@
+"""What a finished tune writes: the held-out runs, DIR/results.json, best.toml, report.md, figures/.
+
+The held-out campaign runs the chosen gains (the best feasible trial, or up to held_out_trials of
+the Pareto front) and the file's own gains, which also run on the evaluation set, so that the
+report sets the tuned gains against the file's on seeds and faults tuning never saw.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from dftc.io.atomic import write_text
+from dftc.io.toml_out import dumps
+from dftc.studies.campaign.expand import runs, scenario_of
+from dftc.studies.tune import objective, plots, study as st
+from dftc.studies.tune.objective import TERMS
+
+BASE = "base"      # the file's own gains
+
+
+def chosen(tune, results: list[dict]) -> list[dict]:
+    if tune.multi:
+        f = objective.front(results, tune.objectives)
+        return sorted(f, key=lambda r: ([r["terms"][k] for k in tune.objectives], r["number"]))[:tune.held_out_trials]
+    b = objective.best(results)
+    return [b] if b else []
+
+
+def best_scenarios(tune, params: dict, number: int) -> dict:
+    """base -> the scenario text of the evaluation set's first faulty run on that base (its first run
+    where it has no faulty one) with ``params``: what ``dftc run`` runs."""
+    from dftc.studies.tune.execute import trial_campaign
+    c = trial_campaign(tune.campaign, "best", params)
+    rows = runs(c)
+    out = {}
+    for base in c.bases:
+        mine = [r for r in rows if r["base"] == base]
+        axes = next((r for r in mine if r["fault_kind"] != "none"), mine[0])
+        sc = scenario_of(c, axes, 0)
+        given = dict(sc.given)
+        given["name"] = f"{tune.name}_best_{Path(base).stem}"[:200]
+        given["description"] = (f"{base} with trial {number}'s gains of tune {tune.name}, on the evaluation set's "
+                                f"first faulty run")
+        robot = dict(given.get("robot", {}))
+        urdf = robot.get("urdf")
+        if isinstance(urdf, str) and (urdf.endswith(".urdf") or "/" in urdf) and not Path(urdf).is_absolute():
+            robot["urdf"] = str((Path(c.scenarios[base].source).resolve().parent / urdf).resolve())
+            given["robot"] = robot
+        header = (f"# {tune.name}: the best trial's gains on {base} (dftc tune; its report.md says how they were "
+                  "found and how they hold on the held-out set)\n")
+        out[base] = header + dumps(given)
+    return out
+
+
+def _row(label: str, res: dict | None) -> str:
+    if res is None:
+        return f"| {label} | – | – | – | " + " | ".join("–" for _ in TERMS) + " |"
+    t = res["terms"]
+    return (f"| {label} | {res['objective']:.4g} | {res['diverged']} | {res['false_alarms']} | "
+            + " | ".join(f"{t[k]:.3g}" for k in TERMS) + " |")
+
+
+def markdown(tune, results, picks, train_base, held, importances, wall) -> str:
+    n_runs = results[0]["runs"] if results else 0
+    lines = [f"# Tune {tune.name}", "",
+             f"Sampler {tune.sampler} (seed {tune.seed}), {len(results)} trials in generations of {tune.generation}, "
+             f"{n_runs} runs each (their fault-free calibration runs besides); held-out set: "
+             f"{held[BASE]['runs'] if held.get(BASE) else 0} runs per set of gains. Regenerate with "
+             f"`dftc tune {Path(tune.source).name} --out DIR`.", "",
+             "## Parameters", "", "| field | range | scale | file's value | best |", "|---|---|---|---|---|"]
+    best = picks[0] if picks else None
+    for p in tune.params:
+        b = f"{best['params'][p.path]:.6g}" if best else "–"
+        start = "–" if p.start is None else f"{p.start:.6g}"
+        lines.append(f"| `{p.path}` | [{p.low:.6g}, {p.high:.6g}] | {'log' if p.log else 'linear'} | {start} | {b} |")
+    weights = ", ".join(f"{k} {w:g}" for k, w in tune.weights.items() if w)
+    what = (f"objectives {', '.join(tune.objectives)} (Pareto front)" if tune.multi else f"weighted sum: {weights}")
+    lines += ["", "## Objective", "",
+              f"{what}; constraints: at most {tune.constraints['diverged']} runs that do not complete and "
+              f"{tune.constraints['false_alarms']} false alarms in the fault-free runs (an infeasible trial is "
+              "never best). Every term is 0 at best and capped at 10 (docs/TUNING_FILES.md).", "",
+              f"Feasible trials: {sum(r['feasible'] for r in results)} of {len(results)}.", "",
+              "## Chosen gains against the file's, evaluation and held-out sets", "",
+              "| gains, set | objective | diverged | false alarms | " + " | ".join(TERMS) + " |",
+              "|---|---|---|---|" + "---|" * len(TERMS),
+              _row("file's gains, evaluation", train_base), _row("file's gains, held-out", held.get(BASE))]
+    for r in picks:
+        lines += [_row(f"trial {r['number']}, evaluation", r), _row(f"trial {r['number']}, held-out",
+                                                                   held.get(r["number"]))]
+    if not picks:
+        lines += ["", "No trial is feasible: widen the ranges, loosen the constraints, or give more trials."]
+    if importances:
+        lines += ["", "## Parameter importances (PED-ANOVA over the feasible trials)", "",
+                  "| field | importance |", "|---|---|"] + [f"| `{k}` | {v:.3f} |" for k, v in importances.items()]
+    lines += ["", "## Figures", "", "![history](figures/history.png)", "", "![trade-off](figures/trade_off.png)"]
+    if importances:
+        lines += ["", "![importances](figures/importances.png)"]
+    lines += ["", "![held-out](figures/held_out.png)", "", f"Wall time of this command: {wall:.1f} s.", ""]
+    return "\n".join(lines)
+
+
+def write_outputs(tune, store, study, results: list[dict], ev, log=None, wall: float = 0.0) -> dict:
+    from dftc.studies.tune.execute import result_of, trial_campaign
+    picks = chosen(tune, results)
+    got: dict = {}
+    jobs = [((BASE, False), trial_campaign(tune.campaign, BASE, {}), store.trial_dir(BASE))]
+    jobs += [((BASE, True), trial_campaign(tune.held_out, BASE, {}), store.trial_dir(BASE, True))]
+    jobs += [((r["number"], True), trial_campaign(tune.held_out, r["number"], r["params"]),
+              store.trial_dir(r["number"], True)) for r in picks]
+    params_of = {BASE: {}, **{r["number"]: r["params"] for r in picks}}
+    todo = []
+    for key, c, folder in jobs:
+        res = store.result(key[0], key[1])
+        if res is None:
+            todo.append((key, c, folder))
+        got[key] = res
+
+    def finish(key, c, s):
+        got[key] = result_of(tune, c, s, key[0], params_of[key[0]])
+        store.write_result(key[0], got[key], key[1])
+
+    ev.run(todo, finish)
+    held = {k[0]: v for k, v in got.items() if k[1]}
+    imp = st.importances(study, tune, results)
+    figs = store.dir / "figures"
+    if results:
+        plots.history(results, figs / "history.png")
+        pair = tune.objectives[:2] if tune.multi else ("tracking", "detection")
+        plots.trade_off(results, objective.front(results, pair), pair, figs / "trade_off.png")
+    if imp:
+        plots.importances(imp, figs / "importances.png")
+    plots.held_out([("file's gains", got[(BASE, False)], held.get(BASE))]
+                   + [(f"trial {r['number']}", r, held.get(r["number"])) for r in picks], figs / "held_out.png")
+    if picks:
+        texts = best_scenarios(tune, picks[0]["params"], picks[0]["number"])
+        (store.dir / "best").mkdir(exist_ok=True)
+        for base, text in texts.items():
+            write_text(store.dir / "best" / f"{Path(base).stem}.toml", text)
+        write_text(store.dir / "best.toml", texts[tune.campaign.bases[0]])
+    summary = {"name": tune.name, "digest": tune.digest(), "trials": results, "chosen": [r["number"] for r in picks],
+               "best": picks[0] if picks else None, "file_gains": {"evaluation": got[(BASE, False)],
+                                                                   "held_out": held.get(BASE)},
+               "held_out": {str(k): v for k, v in held.items() if k != BASE}, "importances": imp}
+    write_text(store.dir / "results.json", json.dumps(summary, indent=1) + "\n")
+    write_text(store.dir / "report.md", markdown(tune, results, picks, got[(BASE, False)], held, imp, wall))
+    st.export_journal(study, store.dir / "study.journal")
+    return summary
