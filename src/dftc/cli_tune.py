@@ -40,7 +40,7 @@ def tune_command(args) -> int:
 
 def tune_replay(argv) -> int:
     args = _tune_replay_parser().parse_args(argv)
-    from dftc.studies.tune import replay
+    from dftc.studies.tune.trial_replay import replay
     res = replay(args.dir, args.trial, held_out=args.held_out)
     name = f"trial {res['trial']}" + (" (held-out set)" if args.held_out else "")
     if res["mismatches"]:

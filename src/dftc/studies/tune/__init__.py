@@ -18,6 +18,6 @@ def run_tune(*args, **kwargs):
 
 
 def replay(*args, **kwargs):
-    """replay.replay: one trial again, its rows checked bit for bit."""
-    from dftc.studies.tune.replay import replay as again
+    """trial_replay.replay: one trial again, its rows checked bit for bit."""
+    from dftc.studies.tune.trial_replay import replay as again
     return again(*args, **kwargs)

@@ -9,7 +9,6 @@ trial (or the Pareto front) and the file's own gains, which are also run on the 
 """
 from __future__ import annotations
 
-import dataclasses
 import time
 from pathlib import Path
 
@@ -20,40 +19,14 @@ from dftc.studies.campaign.progress import Progress
 from dftc.studies.campaign.store import Store
 from dftc.studies.campaign.work import run_chunk
 from dftc.studies.tune import objective, study as st
-from dftc.studies.tune.ranges import _scenario
 from dftc.studies.tune.store import TuneStore, trial_label
+from dftc.studies.tune.trials import result_of, trial_campaign
 
 SYNCHRONOUS = "synchronous"      # scheduler: run every chunk in this process (tests, replay)
 
 
 class TuneFailed(CampaignFailed):
     """A trial's chunk raised on its worker, or the study did not replay."""
-
-
-def trial_campaign(c, label, params: dict):
-    """The evaluation (or held-out) campaign with a trial's parameters in [set]."""
-    name = f"{c.name}_{trial_label(label).replace('-', '')}"[:100]
-    raw = {**c.raw, "name": name, "set": {**c.raw.get("set", {}), **params}}
-    return dataclasses.replace(c, name=name, set={**c.set, **params}, raw=raw)
-
-
-def actuator_bandwidth(c) -> float:
-    """Hz: the actuators' bandwidth in the campaign's first run, or the Nyquist rate where ideal."""
-    sc = _scenario(c, c.bases[0])
-    bw = float(sc.actuators["bandwidth"])
-    return bw if bw > 0 else 0.5 / float(sc.simulation["control_period"])
-
-
-def result_of(tune, c, store: Store, number, params: dict) -> dict:
-    """A trial's result from its stored rows."""
-    return result_from(tune, c, store.read("runs").to_pylist(), store.read("joints").to_pylist(), number, params)
-
-
-def result_from(tune, c, runs: list[dict], joints: list[dict], number, params: dict) -> dict:
-    """A trial's result (objective.evaluate) from its rows, in run-id order."""
-    res = objective.evaluate(runs, joints, c.recovery["tolerance"], actuator_bandwidth(c), tune.delay_scale,
-                             tune.weights, tune.objectives, tune.constraints)
-    return {"number": number, "params": params, "runs": len(runs), **res}
 
 
 class Evaluator:
@@ -168,7 +141,7 @@ def run_tune(tune, out, source_text: str | None = None, scheduler=None, workers:
                      store.trial_dir(p["number"])) for p in missing], finish)
             evaluated += len(missing)
             for t in asked:
-                st.tell(study, t, got[t.number])
+                st.tell(study, tune, t, got[t.number])
                 results.append(got[t.number])
             if log and missing:
                 b = objective.best(results)

@@ -29,7 +29,7 @@ def chosen(tune, results: list[dict]) -> list[dict]:
 def best_scenarios(tune, params: dict, number: int) -> dict:
     """base -> the scenario text of the evaluation set's first faulty run on that base (its first run
     where it has no faulty one) with ``params``: what ``dftc run`` runs."""
-    from dftc.studies.tune.execute import trial_campaign
+    from dftc.studies.tune.trials import trial_campaign
     c = trial_campaign(tune.campaign, "best", params)
     rows = runs(c)
     out = {}
@@ -100,7 +100,7 @@ def markdown(tune, results, picks, train_base, held, importances, wall) -> str:
 
 
 def write_outputs(tune, store, study, results: list[dict], ev, log=None, wall: float = 0.0) -> dict:
-    from dftc.studies.tune.execute import result_of, trial_campaign
+    from dftc.studies.tune.trials import result_of, trial_campaign
     picks = chosen(tune, results)
     got: dict = {}
     jobs = [((BASE, False), trial_campaign(tune.campaign, BASE, {}), store.trial_dir(BASE))]

@@ -37,7 +37,7 @@ class Param:
     low: float
     high: float
     log: bool
-    start: float | None = None    # its value in the campaign's first run (where CMA-ES starts), if in range
+    start: float | None = None    # its value in the campaign's first run, where that lies in the range
 
     def as_dict(self) -> dict:
         return {"path": self.path, "low": self.low, "high": self.high, "log": self.log, "start": self.start}
@@ -130,6 +130,8 @@ def _param(where: str, path: str, v, train: Campaign) -> Param:
         raise ScenarioError(f"{where}: not a scenario field path (e.g. \"controller.k2\")")
     if path in RESERVED or path.startswith("faults") or path in STANDARD:
         raise ScenarioError(f"{where}: {path!r} is set by the campaign's axes, not tuned")
+    if path.startswith("simulation."):
+        raise ScenarioError(f"{where}: the time grid is not tuned; put simulation fields in [set]")
     if path in train.set or path in train.paths:
         raise ScenarioError(f"{where}: {path!r} is also in [set] or [axes]; a tuned field is set by the tuner only")
     spec = _table(where, v)
@@ -181,6 +183,10 @@ def from_dict(raw: dict, source: str = "<dict>") -> Tune:
     tune = _table("tune", raw.get("tune"))
     _unknown("tune", tune, TUNE_KEYS)
     train = campaign_from_dict({k: v for k, v in raw.items() if k not in ("tune", "held_out")}, source)
+    for path in ("simulation.record_every", "simulation.max_samples"):
+        if path in train.set or path in train.paths:
+            raise ScenarioError(f"{'set' if path in train.set else 'axes'}.{path}: a tune records every control "
+                                "sample (its metrics are those of the full-rate signals); remove it")
     held = _held_out(raw, train, source)
     sampler = tune.get("sampler", "tpe")
     if sampler not in SAMPLERS:

@@ -39,15 +39,8 @@ def sampler(tune, g: int):
         return optuna.samplers.TPESampler(seed=s, n_startup_trials=max(10, tune.generation))
     if tune.sampler == "nsga2":
         return optuna.samplers.NSGAIISampler(seed=s, population_size=tune.generation)
-    return optuna.samplers.CmaEsSampler(seed=s, x0=start_point(tune), popsize=max(tune.generation, 2),
-                                        warn_independent_sampling=False)
-
-
-def start_point(tune) -> dict:
-    """CMA-ES starts from each field's value in the campaign's first run, or where that lies outside
-    the range, from its middle (geometric where drawn in log)."""
-    return {p.path: p.start if p.start is not None else (p.low * p.high) ** 0.5 if p.log else 0.5 * (p.low + p.high)
-            for p in tune.params}
+    # CMA-ES starts from the middle of the ranges, in log where a range is drawn in log
+    return optuna.samplers.CmaEsSampler(seed=s, popsize=max(tune.generation, 2), warn_independent_sampling=False)
 
 
 def distributions(tune) -> dict:
@@ -71,8 +64,9 @@ def ask(study, tune, g: int) -> list:
     return [study.ask(fixed_distributions=dist) for _ in range(n)]
 
 
-def tell(study, trial, result: dict) -> None:
-    trial.set_constraint(VIOLATION, float(result["violation"]))      # > 0: infeasible (TPE, NSGA-II)
+def tell(study, tune, trial, result: dict) -> None:
+    if tune.sampler != "cmaes":      # CMA-ES takes no constraint: it is told the penalised value alone
+        trial.set_constraint(VIOLATION, float(result["violation"]))      # > 0: infeasible
     trial.set_user_attr("objective", result["objective"])
     for k in TERMS:
         trial.set_user_attr(k, result["terms"][k])

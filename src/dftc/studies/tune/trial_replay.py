@@ -52,7 +52,7 @@ def replay(out, trial, held_out: bool = False) -> dict:
     Returns {"trial", "runs", "mismatches" (["chunk K: column", ...]), "objective" (recomputed),
     "stored_objective"}."""
     import pyarrow as pa
-    from dftc.studies.tune.execute import result_from, trial_campaign
+    from dftc.studies.tune.trials import result_from, trial_campaign
     store = TuneStore(out)
     tune = tune_of(store)
     params = params_of(store, tune, trial)
