@@ -18,10 +18,12 @@ from dftc.engine import sim
 from dftc.robot.closed_form import config_a_params, two_link_G, two_link_M
 
 OBSERVER = {"kappa1": 11.1, "kappa2": 31.2, "sigma": 0.0213, "eta_f": 0.0214, "eta_g": 0.0215, "eta_p": 0.0116,
-            "lambda": 1.17, "theta_p_max": 10.18, "level": "torque_sensor", "bandwidth": 301.9}
+            "lambda": 1.17, "theta_p_max": 10.18, "leakage": 0.0119, "e_leakage": 0.0191, "weight_bound": 41.1,
+            "level": "torque_sensor", "bandwidth": 301.9}
 CONTROLLER = {"k1": 0.0021, "k2": 202.2, "rho1": 10.23, "rho2": 200.24, "mu": 0.0125, "eta_f": 0.00126,
               "eta_g": 0.00127, "eta_p": 500.28, "boundary_layer": 0.0029, "p_deadzone": 0.053,
-              "theta_p_max": 20.31, "g_band": [0.232, 5.33], "compensate": False, "nominal_model": False,
+              "theta_p_max": 20.31, "leakage": 0.0132, "e_leakage": 0.0231, "weight_bound": 42.3,
+              "g_band": [0.232, 5.33], "compensate": False, "nominal_model": False,
               "kind": "smc", "regime": "paper"}
 BASELINES = {"pid": {"bandwidth": 30.41}, "computed_torque": {"bandwidth": 29.42},
              "smc": {"lambda": 20.43, "gain": 50.44, "boundary_layer": 0.0545}}
@@ -73,11 +75,13 @@ def expected_row(i: int) -> dict:
     return {
         "KAPPA1": ob["kappa1"], "KAPPA2": ob["kappa2"], "SIGMA": ob["sigma"], "ETA_FO": ob["eta_f"],
         "ETA_GO": ob["eta_g"], "ETA_PO": ob["eta_p"], "LAMBDA": ob["lambda"], "PO_MAX": ob["theta_p_max"],
+        "LEAKAGE_O": ob["leakage"], "E_LEAKAGE_O": ob["e_leakage"], "WEIGHT_BOUND_O": ob["weight_bound"],
         "OBS_LEVEL": L.OBS_TORQUE_SENSOR, "OBS_BW": ob["bandwidth"], "ORACLE_BW": ob["bandwidth"],
         "NEEDS_TAU": 1.0, "GIVEN_FAULT": 0.0, "GIVEN_TORQUE": 0.0,     # the torque-sensor level reads its sensor
         "K1": ct["k1"], "K2": ct["k2"], "RHO1": ct["rho1"], "RHO2": ct["rho2"], "MU": ct["mu"],
         "ETA_F": ct["eta_f"], "ETA_G": ct["eta_g"], "ETA_P": ct["eta_p"], "PHI": ct["boundary_layer"],
         "P_DEADZONE": ct["p_deadzone"], "P_MAX": ct["theta_p_max"], "G_LO": ct["g_band"][0],
+        "LEAKAGE": ct["leakage"], "E_LEAKAGE": ct["e_leakage"], "WEIGHT_BOUND": ct["weight_bound"],
         "G_HI": ct["g_band"][1], "COMPENSATE": 0.0, "USE_NOMINAL": 0.0, "CTRL_KIND": L.CTRL_SMC,
         "FV": fr["viscous"], "FC": fr["coulomb"], "FP_AMP": fr["position_amplitude"],
         "FP_FREQ": fr["position_frequency"], "FVC": fr["coulomb_velocity"], "U_MAX": jt["torque_limit"],

@@ -15,7 +15,9 @@ deviation from the printed equations are in docs/derivation.md:
   by ~0;
 * theta_ipo is projected onto [0, PO_MAX];
 * the fault estimate of Eq (26) adds delta-hat_i to v_i2sigma: delta-hat_i
-  integrates e_i2 and would otherwise absorb a lasting fault from the estimate.
+  integrates e_i2 and would otherwise absorb a lasting fault from the estimate;
+* options (off by default, D25): sigma- and e-modification of Eqs (21)-(23)
+  and projection of each weight vector onto a ball (components/robust.py).
 
 The observer step is split in two so that the controller can use the estimate
 of the current sample before the observer is propagated with the torque the
@@ -29,6 +31,7 @@ from numba import njit
 from dftc.components.declare import Component, Param
 from dftc.components.local_model import clip_g, g_nominal, g_step_allowed
 from dftc.components.rbf import dot, rbf_eval
+from dftc.components.robust import PARAMS as ROBUST, ball, decay_rate, shrink
 
 PARAMS = (
     Param("kappa1", 10.0, "kappa_i1, position injection gain of Eq (9)", lo=0.0),
@@ -39,8 +42,8 @@ PARAMS = (
     Param("eta_p", 0.01, "eta_ipo, learning rate of theta_ipo, Eq (23)", lo=0.0),
     Param("lambda", 1.0, "lambda_i, rate of delta-hat_i, Eq (24)", lo=0.0),
     Param("theta_p_max", 10.0, "upper bound of each theta_ipo weight (projection)", lo=0.0),
-)
-KAPPA1, KAPPA2, SIGMA, ETA_FO, ETA_GO, ETA_PO, LAMBDA, PO_MAX = range(len(PARAMS))
+) + ROBUST                                            # leakage, e_leakage, weight_bound (D25)
+KAPPA1, KAPPA2, SIGMA, ETA_FO, ETA_GO, ETA_PO, LAMBDA, PO_MAX, LEAKAGE, E_LEAKAGE, WEIGHT_BOUND = range(len(PARAMS))
 STATES = ("x1_hat", "x2_hat", "delta_hat", "g_hat", "e2", "v2s", "g_raw")
 X1_HAT, X2_HAT, DELTA_HAT, G_HAT_O, E2, V2S, G_RAW_O = range(len(STATES))
 
@@ -68,6 +71,8 @@ def observer_propagate(p, m, x, w, q, dq, u, u_last, v2s, g_hat, g_raw, e2, f_no
 
     ``f_nom`` is the module's nominal f_i(q_i, dq_i) of Eq (5) (local_model.f_nominal); ``w`` holds
     theta_ifo, theta_igo, theta_ipo in turn; ``u_last`` is the torque held over the last period.
+    Where switched on, Eqs (21)-(23) leak by -eta (sigma_w + nu |e_i2|) theta and each weight vector
+    is then projected onto ||theta|| <= M (D25).
     """
     thfo, thgo, thpo = 0, kf, kf + kg
     e1 = q - x[X1_HAT]
@@ -78,19 +83,25 @@ def observer_propagate(p, m, x, w, q, dq, u, u_last, v2s, g_hat, g_raw, e2, f_no
     x2 = x[X2_HAT] + Ts * (f_hat + g_hat * u + v_i + v2s + x[DELTA_HAT])
     # Eq (21), sign from dV_i2/dt in Eq (30): theta_ifo' = +eta e_i2 sigma
     ef = Ts * p[ETA_FO] * e2
+    shrink(w, thfo, kf, decay_rate(Ts, p[ETA_FO], p[LEAKAGE], p[E_LEAKAGE], e2))
     for k in range(kf):
         w[thfo + k] += ef * sig_f[k]
     # Eq (22), same derivation, with projection of g-hat_io. Sampled: e_i2 of this sample
     # is the response to the torque held over the last period, so that torque is the regressor.
     step = Ts * p[ETA_GO] * e2 * u_last
+    shrink(w, thgo, kg, decay_rate(Ts, p[ETA_GO], p[LEAKAGE], p[E_LEAKAGE], e2))
     if g_step_allowed(m, g_raw, step):
         for k in range(kg):
             w[thgo + k] += step * sig_g[k]
     # Eq (23): theta_ipo' = +eta |e_i2| sigma, projected onto [0, PO_MAX]
     ep = Ts * p[ETA_PO] * abs(e2)
+    shrink(w, thpo, kpo, decay_rate(Ts, p[ETA_PO], p[LEAKAGE], p[E_LEAKAGE], e2))
     for k in range(kpo):
         wk = w[thpo + k] + ep * sig_po[k]
         w[thpo + k] = min(max(wk, 0.0), p[PO_MAX])
+    ball(w, thfo, kf, p[WEIGHT_BOUND])
+    ball(w, thgo, kg, p[WEIGHT_BOUND])
+    ball(w, thpo, kpo, p[WEIGHT_BOUND])
     x[DELTA_HAT] += Ts * p[LAMBDA] * e2                            # Eq (24)
     x[X1_HAT] = x1
     x[X2_HAT] = x2

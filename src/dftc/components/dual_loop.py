@@ -17,6 +17,8 @@ Deviations from the printed text (derived in docs/derivation.md):
   does not grow without bound while s_iv chatters.
 * g-hat_i is kept inside a band around the nominal g_i (projection).
 * optional boundary layer PHI on the switching term (PHI = 0: the printed sgn).
+* options (off by default, D25): sigma- and e-modification of Eqs (53)-(55)
+  and projection of each weight vector onto a ball (components/robust.py).
 """
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ from numba import njit
 from dftc.components.declare import Component, Param
 from dftc.components.local_model import USE, clip_g, g_nominal, g_step_allowed
 from dftc.components.rbf import dot, rbf_eval
+from dftc.components.robust import PARAMS as ROBUST, ball, decay_rate, shrink
 
 PARAMS = (
     Param("k1", 0.001, "k_i1, position integral sliding surface, Eq (35)", lo=0.0),
@@ -40,7 +43,7 @@ PARAMS = (
     Param("p_deadzone", 0.05, "|s_iv| below which theta_ip does not adapt", lo=0.0),
     Param("theta_p_max", 20.0, "upper bound of each theta_ip weight (projection)", lo=0.0),
     Param("compensate", True, "subtract the fault estimate in Eq (48)", type="boolean"),
-)
+) + ROBUST                                            # leakage, e_leakage, weight_bound (D25)
 # the practical gain regime (scenario controller.regime = "practical", docs/EVALUATION.md): the
 # keys a [controller] table does not write take these values
 PRACTICAL = {
@@ -51,7 +54,8 @@ PRACTICAL = {
                              # with the unmodelled coupling and act as a hidden high gain
 }
 
-K1, K2, RHO1, RHO2, MU, ETA_F, ETA_G, ETA_P, PHI, P_DEADZONE, P_MAX, COMPENSATE = range(len(PARAMS))
+(K1, K2, RHO1, RHO2, MU, ETA_F, ETA_G, ETA_P, PHI, P_DEADZONE, P_MAX, COMPENSATE, LEAKAGE, E_LEAKAGE,
+ WEIGHT_BOUND) = range(len(PARAMS))
 STATES = ("int_ep", "int_ev", "s_p", "s_v", "uc")
 INT_EP, INT_EV, S_P, S_V, UC = range(len(STATES))
 
@@ -75,7 +79,8 @@ def controller_step(p, m, x, w, q, dq, qd, dqd, ddqd, fa_hat, f_nom, sig_f, sig_
     """One sample of the dual closed loop; returns the torque command u_i, Eq (48).
 
     ``f_nom`` is the module's nominal f_i(q_i, dq_i) of Eq (5) (local_model.f_nominal); ``w`` holds
-    theta_if, theta_ig, theta_ip in turn.
+    theta_if, theta_ig, theta_ip in turn. Where switched on, Eqs (53)-(55) leak by
+    -eta (sigma_w + nu |s_iv|) theta and each weight vector is then projected onto ||theta|| <= M (D25).
     """
     thf, thg, thp = 0, kf, kf + kg
     k1 = p[K1]
@@ -97,17 +102,23 @@ def controller_step(p, m, x, w, q, dq, qd, dqd, ddqd, fa_hat, f_nom, sig_f, sig_
     u = u_c - p[COMPENSATE] * fa_hat                             # Eq (48)
     # adaptation, Eqs (53)-(55)
     ef = -Ts * p[ETA_F] * s_v
+    shrink(w, thf, kf, decay_rate(Ts, p[ETA_F], p[LEAKAGE], p[E_LEAKAGE], s_v))
     for k in range(kf):
         w[thf + k] += ef * sig_f[k]
     step = -Ts * p[ETA_G] * s_v * x[UC]   # s_iv now answers the last sample's u_ic
+    shrink(w, thg, kg, decay_rate(Ts, p[ETA_G], p[LEAKAGE], p[E_LEAKAGE], s_v))
     if g_step_allowed(m, g_raw, step):
         for k in range(kg):
             w[thg + k] += step * sig_g[k]
     excess = abs(s_v) - p[P_DEADZONE]
+    shrink(w, thp, kpc, decay_rate(Ts, p[ETA_P], p[LEAKAGE], p[E_LEAKAGE], s_v))
     if excess > 0.0:
         ep = Ts * p[ETA_P] * excess
         for k in range(kpc):
             w[thp + k] = min(w[thp + k] + ep * sig_pc[k], p[P_MAX])
+    ball(w, thf, kf, p[WEIGHT_BOUND])
+    ball(w, thg, kg, p[WEIGHT_BOUND])
+    ball(w, thp, kpc, p[WEIGHT_BOUND])
     x[INT_EP] += Ts * e_p
     x[INT_EV] += Ts * e_v
     x[S_P] = s_p

@@ -102,11 +102,12 @@ def _s(kind, name, k):
 
 (M_NOM, GRAV_SIN, GRAV_COS, GRAV_CONST, FV, FC, FP_AMP, FP_FREQ, FVC, G_NOM, U_MAX, J_ROT, USE_NOMINAL, G_LO,
  G_HI) = (MODEL_START + k for k in range(len(local_model.MODEL)))
-KAPPA1, KAPPA2, SIGMA, ETA_FO, ETA_GO, ETA_PO, LAMBDA, PO_MAX = (_p("observer", "local", k) for k in range(8))
+(KAPPA1, KAPPA2, SIGMA, ETA_FO, ETA_GO, ETA_PO, LAMBDA, PO_MAX, LEAKAGE_O, E_LEAKAGE_O, WEIGHT_BOUND_O) = (
+    _p("observer", "local", k) for k in range(len(dsmo.PARAMS)))
 OBS_BW = _p("observer", "torque_sensor", 0)
 ORACLE_BW = _p("observer", "oracle", 0)
-K1, K2, RHO1, RHO2, MU, ETA_F, ETA_G, ETA_P, PHI, P_DEADZONE, P_MAX, COMPENSATE = (
-    _p("controller", "dftc", k) for k in range(len(dual_loop.PARAMS)))
+(K1, K2, RHO1, RHO2, MU, ETA_F, ETA_G, ETA_P, PHI, P_DEADZONE, P_MAX, COMPENSATE, LEAKAGE, E_LEAKAGE,
+ WEIGHT_BOUND) = (_p("controller", "dftc", k) for k in range(len(dual_loop.PARAMS)))
 PID_KP, PID_KI, PID_KD = (_p("controller", "pid", k) for k in (pid.KP, pid.KI, pid.KD))
 CT_KP, CT_KD = (_p("controller", "computed_torque", k) for k in range(2))
 SMC_LAMBDA, SMC_K, SMC_PHI = (_p("controller", "smc", k) for k in (smc.SMC_LAMBDA, smc.SMC_K, smc.SMC_PHI))

@@ -12,10 +12,11 @@ from dftc.components.local_model import USE
 from dftc.io.schema import MAX_MAGNITUDE, REGIMES, REQUIRED, boolean, choice, defaults, num, sub, text, vector
 
 # the key order of the built-in tables as written out (Scenario.to_dict)
-_OBSERVER_ORDER = ("kappa1", "kappa2", "sigma", "eta_f", "eta_g", "eta_p", "lambda", "theta_p_max", "level",
-                   "bandwidth")
+_ROBUST = ("leakage", "e_leakage", "weight_bound")
+_OBSERVER_ORDER = ("kappa1", "kappa2", "sigma", "eta_f", "eta_g", "eta_p", "lambda", "theta_p_max", *_ROBUST,
+                   "level", "bandwidth")
 _CONTROLLER_ORDER = ("k1", "k2", "rho1", "rho2", "mu", "eta_f", "eta_g", "eta_p", "boundary_layer", "p_deadzone",
-                     "theta_p_max", "g_band", "compensate", "nominal_model", "kind", "regime")
+                     "theta_p_max", *_ROBUST, "g_band", "compensate", "nominal_model", "kind", "regime")
 _cache: dict = {}
 
 
