@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
 
-.PHONY: reproduce test docs configurations evaluation robustness campaign bench clean fuzz mutants site schema
+.PHONY: reproduce test docs configurations evaluation robustness campaign tuning bench clean fuzz mutants site schema
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -67,6 +67,11 @@ $(VENV)/.installed-docs: pyproject.toml | $(BIN)/python
 site: $(VENV)/.installed-docs
 	$(BIN)/python -m sphinx -W --keep-going -q -b html docs/site $(OUT)/site
 	@echo "site: $(OUT)/site/index.html"
+
+# every controller with every observer level tuned on A and B (dftc tune), judged on held-out seeds
+# -> docs/TUNING.md and docs/tuned/ (resumable: rerun after an interruption)
+tuning: $(VENV)/.installed
+	$(BIN)/dftc tuning --out $(OUT)/tuning --docs docs
 
 # the JSON Schema of scenario files -> docs/scenario.schema.json
 schema: $(VENV)/.installed

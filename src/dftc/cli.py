@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from dftc.cli_parser import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED, _parser, _replay_parser  # noqa: F401
-from dftc.cli_tune import tune_command, tune_replay
+from dftc.cli_tune import tune_command, tune_replay, tuning_command
 from dftc.io.textio import one_line
 
 def _campaign(args) -> int:
@@ -169,6 +169,8 @@ def main(argv: list[str] | None = None) -> int:
             return _campaign(args)
         if args.command == "tune":
             return tune_command(args)
+        if args.command == "tuning":
+            return tuning_command(args)
         check_threads(getattr(args, "threads", None))   # every command that takes --threads
         _outputs(args)
         if args.command == "schema":

@@ -110,6 +110,18 @@ def _parser() -> argparse.ArgumentParser:
                     help="worker processes of the LocalCluster (default: one per core)")
     tu.add_argument("--restart", action="store_true", help="discard a different tune in DIR and start over")
     tu.add_argument("--quiet", action="store_true", help="no progress bar and no line per generation")
+    tg = sub.add_parser("tuning", help="tune every controller with every observer level on A and B; TUNING.md",
+                        description=(
+        "Tune every controller with every observer level on configurations A and B under the realistic preset, "
+        "with the same budget for each (dftc tune on one LocalCluster), and judge the paper's, the study's and "
+        "the tuned gains on held-out seeds and faults; write DIR/tuning.json (with --docs: TUNING.md and "
+        "tuned/<variant>.toml). Rerunning resumes every tune where it stopped."))
+    tg.add_argument("--out", default="out/tuning", help="output folder (default: out/tuning)")
+    tg.add_argument("--docs", default=None, help="also write TUNING.md and tuned/ into this folder")
+    tg.add_argument("--trials", type=_positive, default=None, help="trials per variant (default: 48)")
+    tg.add_argument("--workers", type=_positive, default=None, help="worker processes (default: one per core)")
+    tg.add_argument("--only", nargs="+", default=None, metavar="VARIANT",
+                    help="only these variants (arm__controller__observer)")
     sc_ = sub.add_parser("schema", help="print the JSON Schema of scenario files (registered components included)",
                          description="The JSON Schema (draft 2020-12) of a scenario file, from the same declarations "
                                      "the scenario check uses; docs/scenario.schema.json is this output.")

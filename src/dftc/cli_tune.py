@@ -49,3 +49,21 @@ def tune_replay(argv) -> int:
         return EXIT_DIVERGED
     print(f"{name}: {res['runs']} runs reproduced bit for bit; objective {res['objective']:.6g}")
     return 0
+
+
+def tuning_command(args) -> int:
+    from dftc.studies.outputs import prepare_output
+    from dftc.studies.tuning_study import TRIALS, run_study, variant_name, variants
+    known = {variant_name(*v) for v in variants()}
+    for name in args.only or ():
+        if name not in known:
+            from dftc.io.schema import ScenarioError
+            raise ScenarioError(f"--only: {name!r} is not a variant (arm__controller__observer, e.g. "
+                                f"{sorted(known)[0]})")
+    prepare_output(args.out)
+    if args.docs is not None:
+        prepare_output(args.docs, option="--docs")
+    run_study(args.out, args.docs, args.trials or TRIALS, args.workers, set(args.only or ()) or None,
+              log=lambda m: print(m, file=sys.stderr))
+    print(f"rows: {Path(args.out) / 'tuning.json'}" + (f"; report: {Path(args.docs) / 'TUNING.md'}" if args.docs else ""))
+    return 0

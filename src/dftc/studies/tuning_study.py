@@ -1,0 +1,137 @@
+"""``dftc tuning``: every controller with every observer level tuned on configurations A and B under the
+realistic preset, the same budget for each, then judged on held-out seeds and faults (docs/TUNING.md).
+
+Each variant (arm, controller, observer) is one tune (studies/tune/) of its own tuning file, written
+to DIR/<variant>/tune.toml: the evaluation set is two seeds with and without the 1 kg payload,
+fault-free runs and bias faults of 16 and 64 N m on every joint (3 s runs, the shipped campaign's
+length); the held-out set is five other seeds with bias faults of 16 and 64 N m and an incipient
+fault of 64 N m. The study gains (campaign_paper's [set]: the practical regime with k2 = 20,
+mu = 20, rho2 = 2, eta_g = 0) are written into the base scenario, so that they are the tune's own
+gains ("base") and every tuned field starts from them; the paper's gains (the shipped file, the
+printed regime) run on the held-out set beside them. One LocalCluster serves every tune.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from dftc.io.atomic import write_text
+from dftc.io.scenario import shipped
+from dftc.io.toml_out import dumps
+from dftc.studies.regimes import CONTROLLERS, observers
+
+ARMS = ("paper_config_a", "paper_config_b")
+STUDY_GAINS = {"controller.regime": "practical", "controller.k2": 20.0, "controller.mu": 20.0,
+               "controller.rho2": 2.0, "controller.eta_g": 0.0}
+TRIALS = 48                   # per variant: six generations of eight
+GENERATION = 8
+DFTC = {"controller.k2": {}, "controller.mu": {}, "controller.rho2": {}, "controller.rho1": {},
+        "controller.boundary_layer": {"low": 0.005, "high": 0.5}, "controller.eta_f": {}}
+PARAMS = {
+    "dftc": DFTC, "dftc_nocomp": DFTC,
+    "pid": {"baselines.pid.bandwidth": {}},
+    "computed_torque": {"baselines.computed_torque.bandwidth": {}},
+    "smc": {"baselines.smc.lambda": {}, "baselines.smc.gain": {}, "baselines.smc.boundary_layer": {}},
+    "local": {"observer.kappa1": {}, "observer.kappa2": {}, "observer.sigma": {}, "observer.eta_f": {},
+              "observer.lambda": {}},
+    "torque_sensor": {"observer.bandwidth": {}},
+    "oracle": {"observer.bandwidth": {}},
+}
+FDI = {"fdi.margin": {"low": 1.2, "high": 5.0}, "fdi.filter": {"low": 0.001, "high": 0.05}}
+
+
+def variants() -> list[tuple[str, str, str]]:
+    return [(a, c, o) for a in ARMS for c in CONTROLLERS for o in observers()]
+
+
+def variant_name(arm: str, controller: str, observer: str) -> str:
+    return f"{arm}__{controller}__{observer}"
+
+
+def write_base(arm: str, folder: Path) -> Path:
+    """The shipped arm with the study gains, as a scenario file of its own."""
+    sc = shipped(arm).replace(STUDY_GAINS)
+    path = folder / f"{arm}_study.toml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_text(path, f"# {arm} with the study gains (docs/ROBUSTNESS.md)\n" + dumps(sc.given))
+    return path
+
+
+def tuning_file(arm: str, controller: str, observer: str, base: Path, trials: int) -> dict:
+    """The tuning file of one variant (module docstring)."""
+    params = {**PARAMS.get(controller, {}), **PARAMS.get(observer, {}), **FDI}
+    return {
+        "name": variant_name(arm, controller, observer), "bases": [str(base)], "chunk_size": 64,
+        "set": {"simulation.duration": 3.0, "simulation.control_period": 1e-3, "simulation.dt": 2e-4},
+        "axes": {"controller": [controller], "regime": ["practical"], "observer": [observer], "preset": ["realistic"],
+                 "uncertainty.payload_mass": [0.0, 1.0], "seed": {"from": 1, "to": 2},
+                 "fault_kind": ["none", "bias"], "fault_magnitude": {"bias": [16.0, 64.0]}, "fault_joint": "all",
+                 "fault_onset": [1.5]},
+        "recovery": {"time": 1.0, "tolerance": 0.1},
+        "held_out": {"seed": {"from": 21, "to": 25}, "fault_kind": ["none", "bias", "incipient"],
+                     "fault_magnitude": {"bias": [16.0, 64.0], "incipient": [64.0]}},
+        "tune": {"sampler": "tpe", "seed": 1, "trials": trials, "generation": GENERATION, "params": params},
+    }
+
+
+def paper_campaign(tune, arm: str):
+    """The held-out set on the shipped arm in the printed regime (the paper's gains)."""
+    from dftc.studies.campaign.spec import from_dict
+    raw = {k: v for k, v in tune.raw.items() if k not in ("tune", "held_out")}
+    axes = {**raw["axes"], **tune.raw["held_out"], "regime": ["paper"]}
+    return from_dict({**raw, "name": f"{tune.name}_paper"[:100], "bases": [arm], "axes": axes})
+
+
+def run_study(out, docs=None, trials: int = TRIALS, workers=None, only=None, log=print) -> dict:
+    """Every variant's tune in DIR/<variant>/ (resumable), the paper gains' held-out runs, and
+    DIR/tuning.json; with ``docs``, docs/TUNING.md and docs/tuned/<variant>.toml."""
+    from dftc.studies.campaign.execute import connect
+    from dftc.studies.campaign.summary import rates
+    from dftc.studies.tune import from_dict, run_tune
+    from dftc.studies.tune.execute import Evaluator
+    from dftc.studies.tune.trials import trial_campaign
+    from dftc.studies.tuning_doc import write_doc
+    out = Path(out)
+    bases = {a: write_base(a, out / "bases") for a in ARMS}
+    client, cluster = connect(None, workers)
+    rows = []
+    try:
+        for arm, controller, observer in variants():
+            name = variant_name(arm, controller, observer)
+            if only and name not in only:
+                continue
+            raw = tuning_file(arm, controller, observer, bases[arm], trials)
+            folder = out / name
+            folder.mkdir(parents=True, exist_ok=True)
+            write_text(folder / "tune.toml", dumps(raw))
+            tune = from_dict(raw, str(folder / "tune.toml"))
+            res = run_tune(tune, folder, scheduler=client, progress=False)
+            sets = {"study": res["file_gains"]["held_out"]}
+            best = res["best"]
+            held = {"study": (folder / "held_out" / "base")}
+            if best is not None:
+                held["tuned"] = folder / "held_out" / f"trial-{best['number']:06d}"
+            if controller.startswith("dftc"):
+                paper = folder / "held_out" / "paper"
+                Evaluator(client).run([("paper", trial_campaign(paper_campaign(tune, arm), "paper", {}), paper)],
+                                      lambda *a: None)
+                held["paper"] = paper
+            from dftc.studies.campaign.store import Store
+            row = {"arm": arm, "controller": controller, "observer": observer, "trials": len(res["trials"]),
+                   "feasible": sum(r["feasible"] for r in res["trials"]), "best": best,
+                   "objective": {"study": sets["study"]["objective"] if sets["study"] else None,
+                                 "tuned": res["held_out"].get(str(best["number"]), {}).get("objective") if best else None},
+                   "held_out": {k: rates(Store(p).read("runs").to_pylist()) for k, p in held.items()},
+                   "wall_s": res["wall_s"]}
+            rows.append(row)
+            if log:
+                log(f"{name}: {row['feasible']} of {row['trials']} trials feasible, "
+                    + (f"best {best['objective']:.3g}" if best else "none feasible") + f" ({res['wall_s']:.0f} s)")
+    finally:
+        client.close()
+        cluster.close()
+    doc = {"trials": trials, "generation": GENERATION, "variants": rows}
+    write_text(out / "tuning.json", json.dumps(doc, indent=1, default=str) + "\n")
+    if docs is not None:
+        write_doc(doc, out, Path(docs))
+    return doc
