@@ -83,13 +83,7 @@ def _parser() -> argparse.ArgumentParser:
         "figures/. Rerunning the same command after an interruption runs only what is missing. "
         "`dftc campaign replay DIR RUN` re-runs one run and checks its row."))
     cg.add_argument("campaign", help="campaign file (.toml) or a shipped campaign's name")
-    cg.add_argument("--out", required=True, help="the campaign's folder")
-    cg.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (tcp://host:8786); "
-                    "default: start a LocalCluster")
-    cg.add_argument("--workers", type=_positive, default=None,
-                    help="worker processes of the LocalCluster (default: one per core)")
-    cg.add_argument("--restart", action="store_true",
-                    help="discard the results of a different campaign in DIR and start over")
+    _cluster_options(cg, "campaign")
     cg.add_argument("--keep-traces", type=_run_ids, default=frozenset(), metavar="IDS",
                     help="keep trace.npz and metrics.json of these run ids (e.g. 0,5,10-20) in DIR/traces/")
     cg.add_argument("--docs", default=None, help="also write CAMPAIGNS.md and figures/campaign/ into this folder")
@@ -103,12 +97,7 @@ def _parser() -> argparse.ArgumentParser:
         "same command after an interruption runs only what is missing. `dftc tune replay DIR TRIAL` re-runs "
         "one trial and checks its rows."))
     tu.add_argument("tuning", help="tuning file (.toml) or a shipped tuning's name")
-    tu.add_argument("--out", required=True, help="the tune's folder")
-    tu.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (tcp://host:8786); "
-                    "default: start a LocalCluster")
-    tu.add_argument("--workers", type=_positive, default=None,
-                    help="worker processes of the LocalCluster (default: one per core)")
-    tu.add_argument("--restart", action="store_true", help="discard a different tune in DIR and start over")
+    _cluster_options(tu, "tune")
     tu.add_argument("--quiet", action="store_true", help="no progress bar and no line per generation")
     tg = sub.add_parser("tuning", help="tune every controller with every observer level on A and B; TUNING.md",
                         description=(
@@ -148,6 +137,17 @@ def _replay_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="where to write the run (default: DIR/replay)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     return p
+
+
+def _cluster_options(p, what: str) -> None:
+    """--out, --scheduler, --workers and --restart of a command that runs chunks on Dask."""
+    p.add_argument("--out", required=True, help=f"the {what}'s folder")
+    p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (tcp://host:8786); "
+                   "default: start a LocalCluster")
+    p.add_argument("--workers", type=_positive, default=None,
+                   help="worker processes of the LocalCluster (default: one per core)")
+    p.add_argument("--restart", action="store_true", help=f"discard the results of a different {what} in DIR and "
+                   "start over")
 
 
 def _tune_replay_parser() -> argparse.ArgumentParser:
