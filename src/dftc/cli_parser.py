@@ -107,7 +107,7 @@ def _parser() -> argparse.ArgumentParser:
         "tuned/<variant>.toml). Rerunning resumes every tune where it stopped."))
     tg.add_argument("--out", default="out/tuning", help="output folder (default: out/tuning)")
     tg.add_argument("--docs", default=None, help="also write TUNING.md and tuned/ into this folder")
-    tg.add_argument("--trials", type=_positive, default=None, help="trials per variant (default: 48)")
+    tg.add_argument("--trials", type=_positive, default=None, help="trials per variant (default: 24)")
     tg.add_argument("--workers", type=_positive, default=None, help="worker processes (default: one per core)")
     tg.add_argument("--only", nargs="+", default=None, metavar="VARIANT",
                     help="only these variants (arm__controller__observer)")

@@ -23,7 +23,7 @@ from dftc.studies.regimes import CONTROLLERS, observers
 ARMS = ("paper_config_a", "paper_config_b")
 STUDY_GAINS = {"controller.regime": "practical", "controller.k2": 20.0, "controller.mu": 20.0,
                "controller.rho2": 2.0, "controller.eta_g": 0.0}
-TRIALS = 48                   # per variant: six generations of eight
+TRIALS = 24                   # per variant: three generations of eight (make tuning within about an hour)
 GENERATION = 8
 DFTC = {"controller.k2": {}, "controller.mu": {}, "controller.rho2": {}, "controller.rho1": {},
         "controller.boundary_layer": {"low": 0.005, "high": 0.5}, "controller.eta_f": {}}
@@ -36,6 +36,8 @@ PARAMS = {
               "observer.lambda": {}},
     "torque_sensor": {"observer.bandwidth": {}},
     "oracle": {"observer.bandwidth": {}},
+    "momentum": {"observer.bandwidth": {}},
+    "truth": {},                  # the true fault: only the detection settings
 }
 FDI = {"fdi.margin": {"low": 1.2, "high": 5.0}, "fdi.filter": {"low": 0.001, "high": 0.05}}
 
