@@ -10,7 +10,7 @@ def test_every_controller_and_observer_level_on_both_arms_with_the_same_budget(t
     assert {a for a, _, _ in vs} == {"paper_config_a", "paper_config_b"}
     assert {c for _, c, _ in vs} == {"dftc", "dftc_nocomp", "pid", "computed_torque", "smc"}
     base = write_base("paper_config_a", tmp_path)
-    files = [tuning_file(a, c, o, base, 48) for a, c, o in vs]
+    files = [tuning_file(a, c, o, str(base), 48) for a, c, o in vs]
     assert {f["tune"]["trials"] for f in files} == {48} and {f["tune"]["generation"] for f in files} == {8}
     seeds = {json.dumps(f["axes"]["seed"]) for f in files}
     assert seeds == {json.dumps({"from": 1, "to": 2})}

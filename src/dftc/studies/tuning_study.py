@@ -59,11 +59,11 @@ def write_base(arm: str, folder: Path) -> Path:
     return path
 
 
-def tuning_file(arm: str, controller: str, observer: str, base: Path, trials: int) -> dict:
-    """The tuning file of one variant (module docstring)."""
+def tuning_file(arm: str, controller: str, observer: str, base: str, trials: int) -> dict:
+    """The tuning file of one variant (module docstring); ``base`` relative to the file's folder."""
     params = {**PARAMS.get(controller, {}), **PARAMS.get(observer, {}), **FDI}
     return {
-        "name": variant_name(arm, controller, observer), "bases": [str(base)], "chunk_size": 64,
+        "name": variant_name(arm, controller, observer), "bases": [base], "chunk_size": 64,
         "set": {"simulation.duration": 3.0, "simulation.control_period": 1e-3, "simulation.dt": 2e-4},
         "axes": {"controller": [controller], "regime": ["practical"], "observer": [observer], "preset": ["realistic"],
                  "uncertainty.payload_mass": [0.0, 1.0], "seed": {"from": 1, "to": 2},
@@ -94,7 +94,9 @@ def run_study(out, docs=None, trials: int = TRIALS, workers=None, only=None, log
     from dftc.studies.tune.trials import trial_campaign
     from dftc.studies.tuning_doc import write_doc
     out = Path(out)
-    bases = {a: write_base(a, out / "bases") for a in ARMS}
+    for a in ARMS:
+        write_base(a, out / "bases")
+    bases = {a: f"../bases/{a}_study.toml" for a in ARMS}
     client, cluster = connect(None, workers)
     rows = []
     try:

@@ -109,8 +109,6 @@ def _held_out(raw: dict, train: Campaign, source: str) -> Campaign:
             raise ScenarioError(f"held_out.{k}: unknown axis (allowed: {', '.join(STANDARD)} and the campaign's "
                                 "dotted-path axes)")
     axes = {**raw.get("axes", {}), **given}
-    if "fault_magnitude" in given and "fault_magnitude" in raw.get("axes", {}) and isinstance(given["fault_magnitude"], dict):
-        axes["fault_magnitude"] = given["fault_magnitude"]
     body = {k: v for k, v in raw.items() if k not in ("tune", "held_out")}
     body.update(name=f"{train.name}_held_out"[:100], axes=axes)
     try:
