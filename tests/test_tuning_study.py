@@ -28,8 +28,12 @@ def test_one_variant_end_to_end(tmp_path):
     assert row["trials"] == 2 and set(row["held_out"]) >= {"paper", "study"}
     # the held-out set: 5 seeds x 2 payloads x (fault-free + 3 faults x 2 joints) = 70 runs per set of gains
     assert {h["runs"] for h in row["held_out"].values()} == {70}
+    assert {w["n"] for k, w in row["within_50ms"].items() if k != "paper"} == {60}     # the faulty runs, calibrated
+    assert all(w["successes"] <= row["held_out"][k]["isolation"]["successes"] for k, w in row["within_50ms"].items())
+    assert row["worker_s"] > 0
     text = (docs / "TUNING.md").read_text()
     assert "| dftc | torque_sensor | paper |" in text and "| dftc | torque_sensor | study |" in text
     if row["best"] is not None:
         assert "| dftc | torque_sensor | tuned |" in text
         assert (docs / "tuned" / "paper_config_a__dftc__torque_sensor.toml").is_file()
+        assert "| dftc, torque sensor: detects and isolates ≥ 95 % of faults within 50 ms | paper_config_a |" in text

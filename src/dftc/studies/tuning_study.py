@@ -84,6 +84,25 @@ def paper_campaign(tune, arm: str):
     return from_dict({**raw, "name": f"{tune.name}_paper"[:100], "bases": [arm], "axes": axes})
 
 
+def worker_seconds(folder: Path) -> float:
+    """Seconds of worker time of every chunk a variant's tune ran (its timing parts), however often it
+    was resumed."""
+    import pyarrow.parquet as pq
+    total = 0.0
+    for f in folder.glob("**/timing/part-*.parquet"):
+        t = pq.read_table(f, columns=["chunk_wall_s"]).column(0)
+        total += float(t[0].as_py()) if len(t) else 0.0
+    return total
+
+
+def within(runs: list[dict], delay: float) -> dict:
+    """The share of the judged faulty runs (a fault on a joint, thresholds calibrated) detected on the
+    faulty joint, isolated to it, within ``delay`` s of the onset."""
+    judged = [r for r in runs if r["fault_kind"] != "none" and r["faulty_joint"] is not None and r["calibrated"]]
+    ok = sum(1 for r in judged if r["detected"] and r["isolated_correctly"] and r["detection_delay"] <= delay)
+    return {"successes": ok, "n": len(judged)}
+
+
 def run_study(out, docs=None, trials: int = TRIALS, workers=None, only=None, log=print) -> dict:
     """Every variant's tune in DIR/<variant>/ (resumable), the paper gains' held-out runs, and
     DIR/tuning.json; with ``docs``, docs/TUNING.md and docs/tuned/<variant>.toml."""
@@ -126,12 +145,15 @@ def run_study(out, docs=None, trials: int = TRIALS, workers=None, only=None, log
                    "objective": {"study": sets["study"]["objective"] if sets["study"] else None,
                                  "tuned": res["held_out"].get(str(best["number"]), {}).get("objective") if best else None},
                    "held_out": {k: rates(Store(p).read("runs").to_pylist()) for k, p in held.items()},
-                   "wall_s": res["wall_s"]}
+                   "within_50ms": {k: within(Store(p).read("runs").to_pylist(), 0.05) for k, p in held.items()},
+                   "wall_s": res["wall_s"], "worker_s": worker_seconds(folder)}
             rows.append(row)
             if log:
                 log(f"{name}: {row['feasible']} of {row['trials']} trials feasible, "
                     + (f"best {best['objective']:.3g}" if best else "none feasible") + f" ({res['wall_s']:.0f} s)")
     finally:
+        import logging
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)    # the workers' last heartbeats
         client.close()
         cluster.close()
     doc = {"trials": trials, "generation": GENERATION, "variants": rows}
