@@ -109,9 +109,18 @@ def weighted(t: dict, weights: dict) -> float:
     return float(sum(weights[k] * t[k] for k in TERMS if weights.get(k)))
 
 
+def in_time(runs: list[dict], delay: float) -> float | None:
+    """The share of the faulty runs detected on the faulty joint and isolated to it within ``delay`` s
+    of the onset (None without faulty runs); reported, not a term."""
+    faulty = [r for r in runs if r["faulty_joint"] is not None and r["fault_kind"] != "none"]
+    ok = sum(1 for r in faulty if r["detected"] and r["isolated_correctly"] and r["detection_delay"] <= delay)
+    return ok / len(faulty) if faulty else None
+
+
 def evaluate(runs: list[dict], joints: list[dict], tolerance: float, bandwidth: float, delay_scale: float,
              weights: dict, objectives: tuple, constraints: dict) -> dict:
-    """A trial's result: its terms, its objective, its constraints and the values told to the sampler."""
+    """A trial's result: its terms, its objective, its constraints, the values told to the sampler, and
+    the share of faults detected and isolated within ``delay_scale`` (``in_time``)."""
     t = terms(runs, joints, tolerance, bandwidth, delay_scale)
     v = violations(runs, constraints)
     j = weighted(t, weights)
@@ -120,7 +129,8 @@ def evaluate(runs: list[dict], joints: list[dict], tolerance: float, bandwidth: 
         told = [t[k] for k in objectives]
     else:
         told = [j if feasible else j + PENALTY * v["violation"]]
-    return {"terms": t, "objective": j, **v, "feasible": feasible, "values": told}
+    return {"terms": t, "objective": j, **v, "feasible": feasible, "values": told,
+            "in_time": in_time(runs, delay_scale)}
 
 
 def best(results: list[dict]) -> dict | None:

@@ -54,13 +54,36 @@ def best_scenarios(tune, params: dict, number: int) -> dict:
 
 def _row(label: str, res: dict | None) -> str:
     if res is None:
-        return f"| {label} | – | – | – | " + " | ".join("–" for _ in TERMS) + " |"
+        return f"| {label} | – | – | – | – | " + " | ".join("–" for _ in TERMS) + " |"
     t = res["terms"]
-    return (f"| {label} | {res['objective']:.4g} | {res['diverged']} | {res['false_alarms']} | "
+    share = res.get("in_time")
+    timely = "–" if share is None else f"{100 * share:.0f} %"
+    return (f"| {label} | {res['objective']:.4g} | {res['diverged']} | {res['false_alarms']} | {timely} | "
             + " | ".join(f"{t[k]:.3g}" for k in TERMS) + " |")
 
 
-def markdown(tune, results, picks, train_base, held, importances, wall) -> str:
+def by_kind(tune, store, picks) -> list[str]:
+    """On the held-out set: each chosen trial's share of faults isolated within delay_scale, by fault kind."""
+    from dftc.studies.campaign.store import Store
+    from dftc.studies.tune.objective import in_time
+    lines = []
+    for r in picks:
+        runs = Store(store.trial_dir(r["number"], True)).read("runs").to_pylist()
+        kinds = [k for k in dict.fromkeys(x["fault_kind"] for x in runs) if k != "none"]
+        cells = []
+        for k in kinds:
+            share = in_time([x for x in runs if x["fault_kind"] == k], tune.delay_scale)
+            n = sum(1 for x in runs if x["fault_kind"] == k)
+            cells.append(f"{k} {'–' if share is None else f'{100 * share:.0f} %'} of {n}")
+        alarms = sum(int(x["false_alarms"] or 0) for x in runs if x["fault_kind"] != "none")
+        lines.append(f"- trial {r['number']}: " + ", ".join(cells)
+                     + f"; false alarms in the faulty runs (healthy joints, or before the onset): {alarms}")
+    if not lines:
+        return []
+    return ["", f"Held-out faults isolated within {tune.delay_scale * 1e3:g} ms of their onset, by kind:", ""] + lines
+
+
+def markdown(tune, results, picks, train_base, held, importances, wall, kinds=()) -> str:
     n_runs = results[0]["runs"] if results else 0
     lines = [f"# Tune {tune.name}", "",
              f"Sampler {tune.sampler} (seed {tune.seed}), {len(results)} trials in generations of {tune.generation}, "
@@ -81,12 +104,14 @@ def markdown(tune, results, picks, train_base, held, importances, wall) -> str:
               "never best). Every term is 0 at best and capped at 10 (docs/TUNING_FILES.md).", "",
               f"Feasible trials: {sum(r['feasible'] for r in results)} of {len(results)}.", "",
               "## Chosen gains against the file's, evaluation and held-out sets", "",
-              "| gains, set | objective | diverged | false alarms | " + " | ".join(TERMS) + " |",
-              "|---|---|---|---|" + "---|" * len(TERMS),
+              f"| gains, set | objective | diverged | false alarms | isolated within {tune.delay_scale * 1e3:g} ms | "
+              + " | ".join(TERMS) + " |",
+              "|---|---|---|---|---|" + "---|" * len(TERMS),
               _row("file's gains, evaluation", train_base), _row("file's gains, held-out", held.get(BASE))]
     for r in picks:
         lines += [_row(f"trial {r['number']}, evaluation", r), _row(f"trial {r['number']}, held-out",
                                                                    held.get(r["number"]))]
+    lines += list(kinds)
     if not picks:
         lines += ["", "No trial is feasible: widen the ranges, loosen the constraints, or give more trials."]
     if importances:
@@ -142,6 +167,7 @@ def write_outputs(tune, store, study, results: list[dict], ev, log=None, wall: f
                                                                    "held_out": held.get(BASE)},
                "held_out": {str(k): v for k, v in held.items() if k != BASE}, "importances": imp}
     write_text(store.dir / "results.json", json.dumps(summary, indent=1) + "\n")
-    write_text(store.dir / "report.md", markdown(tune, results, picks, got[(BASE, False)], held, imp, wall))
+    write_text(store.dir / "report.md", markdown(tune, results, picks, got[(BASE, False)], held, imp, wall,
+                                                 by_kind(tune, store, picks)))
     st.export_journal(study, store.dir / "study.journal")
     return summary
