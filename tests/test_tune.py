@@ -8,7 +8,6 @@ import subprocess
 import sys
 import time
 import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -232,8 +231,18 @@ def test_the_command_line_runs_a_tune_and_replays_a_trial(tmp_path, capsys):
     out = tmp_path / "o"
     assert main(["tune", str(f), "--out", str(out), "--scheduler", "synchronous", "--quiet"]) == 0
     text = capsys.readouterr().out
-    assert "cheap: 2 trials (0 found done, 2 run now)" in text and "best: trial" in text
-    n = json.loads((out / "results.json").read_text())["best"]["number"]
+    assert "cheap: 2 trials (0 found done, 2 run now)" in text
+    res = json.loads((out / "results.json").read_text())
+    # two trials do not beat the file's own gains (mu = 100, near the optimum): best.toml keeps them
+    file_gains = res["file_gains"]["evaluation"]["objective"]
+    assert file_gains < min(r["objective"] for r in res["trials"])
+    assert res["best"]["number"] == "base" and "best: the file's own gains (no trial beat them)" in text
+    assert "No trial beats the file's own gains" in (out / "report.md").read_text()
+    from dftc.io.scenario import load
+    assert load(out / "best.toml").controller["mu"] == 100.0
+    assert main(["tune", "replay", str(out), "base"]) == 0
+    assert "trial base: 2 runs reproduced bit for bit" in capsys.readouterr().out
+    n = res["trials"][1]["number"]
     assert main(["tune", "replay", str(out), str(n)]) == 0
     assert f"trial {n}: 2 runs reproduced bit for bit" in capsys.readouterr().out
     other = cheap(trials=3, generation=2)

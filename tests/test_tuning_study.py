@@ -33,7 +33,7 @@ def test_one_variant_end_to_end(tmp_path):
     assert row["worker_s"] > 0
     text = (docs / "TUNING.md").read_text()
     assert "| dftc | torque_sensor | paper |" in text and "| dftc | torque_sensor | study |" in text
-    if row["best"] is not None:
-        assert "| dftc | torque_sensor | tuned |" in text
-        assert (docs / "tuned" / "paper_config_a__dftc__torque_sensor.toml").is_file()
-        assert "| dftc, torque sensor: detects and isolates ≥ 95 % of faults within 50 ms | paper_config_a |" in text
+    assert row["best"] is not None      # a trial, or the file's own gains where no trial beats them
+    assert "| dftc | torque_sensor | tuned |" in text
+    assert (docs / "tuned" / "paper_config_a__dftc__torque_sensor.toml").is_file()
+    assert "| dftc, torque sensor: detects and isolates ≥ 95 % of faults within 50 ms | paper_config_a |" in text

@@ -32,7 +32,8 @@ def tune_command(args) -> int:
         print("no trial is feasible (see report.md)")
         return EXIT_DIVERGED
     held = res["held_out"].get(str(best["number"]))
-    print(f"best: trial {best['number']}, objective {best['objective']:.4g} on the evaluation set"
+    who = "the file's own gains (no trial beat them)" if best["number"] == "base" else f"trial {best['number']}"
+    print(f"best: {who}, objective {best['objective']:.4g} on the evaluation set"
           + (f", {held['objective']:.4g} on the held-out set" if held else "")
           + f"; scenario: {Path(args.out) / 'best.toml'}, report: {Path(args.out) / 'report.md'}")
     return 0

@@ -110,6 +110,7 @@ def run_study(out, docs=None, trials: int = TRIALS, workers=None, only=None, log
     from dftc.studies.campaign.summary import rates
     from dftc.studies.tune import from_dict, run_tune
     from dftc.studies.tune.execute import Evaluator
+    from dftc.studies.tune.store import trial_label
     from dftc.studies.tune.trials import trial_campaign
     from dftc.studies.tuning_doc import write_doc
     out = Path(out)
@@ -133,7 +134,7 @@ def run_study(out, docs=None, trials: int = TRIALS, workers=None, only=None, log
             best = res["best"]
             held = {"study": (folder / "held_out" / "base")}
             if best is not None:
-                held["tuned"] = folder / "held_out" / f"trial-{best['number']:06d}"
+                held["tuned"] = folder / "held_out" / trial_label(best["number"])
             if controller.startswith("dftc"):
                 paper = folder / "held_out" / "paper"
                 Evaluator(client).run([("paper", trial_campaign(paper_campaign(tune, arm), "paper", {}), paper)],

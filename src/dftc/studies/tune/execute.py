@@ -19,7 +19,7 @@ from dftc.studies.campaign.progress import Progress
 from dftc.studies.campaign.store import Store
 from dftc.studies.campaign.work import run_chunk
 from dftc.studies.tune import objective, study as st
-from dftc.studies.tune.store import TuneStore, trial_label
+from dftc.studies.tune.store import TuneStore
 from dftc.studies.tune.trials import result_of, trial_campaign
 
 SYNCHRONOUS = "synchronous"      # scheduler: run every chunk in this process (tests, replay)
@@ -51,24 +51,25 @@ class Evaluator:
             chunks = expand.chunks(c, rows)
             store = Store(folder)
             store.open(c, None, chunks, restart=True)
-            done = store.done(c.digest(), chunks)
+            digest = c.digest()
+            done = store.done(digest, chunks)
             todo = [k for k in range(len(chunks)) if k not in done]
             total += len(rows)
             done_runs += sum(len(chunks[k]) for k in done)
-            pending[label] = [c, store, set(todo)]
+            pending[label] = [c, store, set(todo), digest]
             work += [(label, c, k, [(r, rows[r]) for r in chunks[k]]) for k in todo]
-        for label, (c, store, todo) in list(pending.items()):
+        for label, (c, store, todo, _) in list(pending.items()):
             if not todo:
                 on_done(label, c, store)
         bar = Progress(total, done_runs, enabled=self.progress)
         failures = []
         try:
             for label, k, result, error in self._results(work):
-                c, store, todo = pending[label]
+                c, store, todo, digest = pending[label]
                 if error is not None:
                     failures.append(f"{label} chunk {k}: {error}")
                     continue
-                store.write_chunk(result, c.digest())
+                store.write_chunk(result, digest)
                 bar.advance(len(result["runs"]))
                 todo.discard(k)
                 if not todo:
@@ -90,10 +91,12 @@ class Evaluator:
         if self.client is None:
             self.client, self.cluster = connect(self.scheduler, self.workers)
         from distributed import as_completed
-        futures, keys = [], {}
+        futures, keys, digests = [], {}, {}
         for label, c, k, runs in work:
+            if label not in digests:
+                digests[label] = c.digest()
             f = self.client.submit(run_chunk, c, k, runs, frozenset(), components, pure=False,
-                                   key=f"dftc-tune-{c.digest()[:16]}-chunk-{k}")
+                                   key=f"dftc-tune-{digests[label][:16]}-chunk-{k}")
             futures.append(f)
             keys[f.key] = (label, k)
         for fut in as_completed(futures):

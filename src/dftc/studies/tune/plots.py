@@ -41,7 +41,10 @@ def history(results: list[dict], path: Path) -> None:
         line.append(best)
     ax.step(n, line, where="post", color="k", lw=1.2, label="best feasible so far")
     if (j > 0).all():
+        from matplotlib.ticker import FormatStrFormatter
         ax.set_yscale("log")
+        ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
+        ax.yaxis.set_minor_formatter(FormatStrFormatter(""))
     ax.set_xlabel("trial")
     ax.set_ylabel("objective (weighted sum of the terms)")
     ax.legend(fontsize=8)
@@ -89,7 +92,9 @@ def held_out(rows: list[tuple[str, dict, dict]], path: Path) -> None:
                     label=f"{label}, {name}", hatch=hatch, alpha=0.85)
             k += 1
     axs.set_xticks(x, terms, rotation=20, fontsize=8)
-    axs.set_ylabel("term (0 is best, 10 the cap)")
-    axs.legend(fontsize=7)
+    axs.set_yscale("symlog", linthresh=0.01)     # terms of good gains sit near 0, of bad ones at the cap
+    axs.set_ylim(0.0, 12.0)
+    axs.set_ylabel("term (0 is best, 10 the cap; linear below 0.01)")
+    axs.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     axs.grid(alpha=0.3, axis="y")
     _save(fig, path)

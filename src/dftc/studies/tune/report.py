@@ -18,15 +18,20 @@ from dftc.studies.tune.objective import TERMS
 BASE = "base"      # the file's own gains
 
 
-def chosen(tune, results: list[dict]) -> list[dict]:
+def chosen(tune, results: list[dict], file_gains: dict | None = None) -> list[dict]:
+    """The gains the held-out set runs: the Pareto front's first held_out_trials, or the best feasible
+    trial; where the file's own gains (``file_gains``, their result on the evaluation set) are feasible
+    and better than every trial, those (a tune never hands back worse gains than it was given)."""
     if tune.multi:
         f = objective.front(results, tune.objectives)
         return sorted(f, key=lambda r: ([r["terms"][k] for k in tune.objectives], r["number"]))[:tune.held_out_trials]
     b = objective.best(results)
+    if file_gains is not None and file_gains["feasible"] and (b is None or file_gains["objective"] < b["objective"]):
+        return [file_gains]
     return [b] if b else []
 
 
-def best_scenarios(tune, params: dict, number: int) -> dict:
+def best_scenarios(tune, params: dict, number) -> dict:
     """base -> the scenario text of the evaluation set's first faulty run on that base (its first run
     where it has no faulty one) with ``params``: what ``dftc run`` runs."""
     from dftc.studies.tune.trials import trial_campaign
@@ -39,8 +44,8 @@ def best_scenarios(tune, params: dict, number: int) -> dict:
         sc = scenario_of(c, axes, 0)
         given = dict(sc.given)
         given["name"] = f"{tune.name}_best_{Path(base).stem}"[:200]
-        given["description"] = (f"{base} with trial {number}'s gains of tune {tune.name}, on the evaluation set's "
-                                f"first faulty run")
+        whose = "its own gains (no trial of" if number == BASE else f"trial {number}'s gains (of"
+        given["description"] = (f"{base} with {whose} tune {tune.name}), on the evaluation set's first faulty run")
         robot = dict(given.get("robot", {}))
         urdf = robot.get("urdf")
         if isinstance(urdf, str) and (urdf.endswith(".urdf") or "/" in urdf) and not Path(urdf).is_absolute():
@@ -93,7 +98,8 @@ def markdown(tune, results, picks, train_base, held, importances, wall, kinds=()
              "## Parameters", "", "| field | range | scale | file's value | best |", "|---|---|---|---|---|"]
     best = picks[0] if picks else None
     for p in tune.params:
-        b = f"{best['params'][p.path]:.6g}" if best else "–"
+        value = best["params"].get(p.path, p.start) if best else None
+        b = "–" if value is None else f"{value:.6g}"
         start = "–" if p.start is None else f"{p.start:.6g}"
         lines.append(f"| `{p.path}` | [{p.low:.6g}, {p.high:.6g}] | {'log' if p.log else 'linear'} | {start} | {b} |")
     weights = ", ".join(f"{k} {w:g}" for k, w in tune.weights.items() if w)
@@ -109,6 +115,9 @@ def markdown(tune, results, picks, train_base, held, importances, wall, kinds=()
               "|---|---|---|---|---|" + "---|" * len(TERMS),
               _row("file's gains, evaluation", train_base), _row("file's gains, held-out", held.get(BASE))]
     for r in picks:
+        if r["number"] == BASE:
+            lines += ["", "No trial beats the file's own gains on the evaluation set: best.toml keeps them."]
+            continue
         lines += [_row(f"trial {r['number']}, evaluation", r), _row(f"trial {r['number']}, held-out",
                                                                    held.get(r["number"]))]
     lines += list(kinds)
@@ -124,38 +133,44 @@ def markdown(tune, results, picks, train_base, held, importances, wall, kinds=()
     return "\n".join(lines)
 
 
-def write_outputs(tune, store, study, results: list[dict], ev, log=None, wall: float = 0.0) -> dict:
-    from dftc.studies.tune.trials import result_of, trial_campaign
-    picks = chosen(tune, results)
-    got: dict = {}
-    jobs = [((BASE, False), trial_campaign(tune.campaign, BASE, {}), store.trial_dir(BASE))]
-    jobs += [((BASE, True), trial_campaign(tune.held_out, BASE, {}), store.trial_dir(BASE, True))]
-    jobs += [((r["number"], True), trial_campaign(tune.held_out, r["number"], r["params"]),
-              store.trial_dir(r["number"], True)) for r in picks]
-    params_of = {BASE: {}, **{r["number"]: r["params"] for r in picks}}
-    todo = []
-    for key, c, folder in jobs:
-        res = store.result(key[0], key[1])
-        if res is None:
-            todo.append((key, c, folder))
-        got[key] = res
+def _evaluate(tune, store, ev, jobs: list[tuple], got: dict) -> None:
+    """got[(label, held_out)]: each job's (label, held_out, campaign, params) result, run where missing."""
+    from dftc.studies.tune.trials import result_of
+    todo, params_of = [], {}
+    for label, held_out, c, params in jobs:
+        key = (label, held_out)
+        params_of[key] = params
+        got[key] = store.result(label, held_out)
+        if got[key] is None:
+            todo.append((key, c, store.trial_dir(label, held_out)))
 
     def finish(key, c, s):
-        got[key] = result_of(tune, c, s, key[0], params_of[key[0]])
+        got[key] = result_of(tune, c, s, key[0], params_of[key])
         store.write_result(key[0], got[key], key[1])
 
     ev.run(todo, finish)
+
+
+def write_outputs(tune, store, study, results: list[dict], ev, log=None, wall: float = 0.0) -> dict:
+    from dftc.studies.tune.trials import trial_campaign
+    got: dict = {}
+    _evaluate(tune, store, ev, [(BASE, False, trial_campaign(tune.campaign, BASE, {}), {})], got)
+    picks = chosen(tune, results, got[(BASE, False)])
+    _evaluate(tune, store, ev, [(BASE, True, trial_campaign(tune.held_out, BASE, {}), {})]
+              + [(r["number"], True, trial_campaign(tune.held_out, r["number"], r["params"]), r["params"])
+                 for r in picks if r["number"] != BASE], got)
     held = {k[0]: v for k, v in got.items() if k[1]}
     imp = st.importances(study, tune, results)
     figs = store.dir / "figures"
     if results:
         plots.history(results, figs / "history.png")
-        pair = tune.objectives[:2] if tune.multi else ("tracking", "detection")
+        pair = tune.objectives[:2] if tune.multi else ("tracking", "chattering")     # tracking against effort
         plots.trade_off(results, objective.front(results, pair), pair, figs / "trade_off.png")
     if imp:
         plots.importances(imp, figs / "importances.png")
     plots.held_out([("file's gains", got[(BASE, False)], held.get(BASE))]
-                   + [(f"trial {r['number']}", r, held.get(r["number"])) for r in picks], figs / "held_out.png")
+                   + [(f"trial {r['number']}", r, held.get(r["number"])) for r in picks if r["number"] != BASE],
+                   figs / "held_out.png")
     if picks:
         texts = best_scenarios(tune, picks[0]["params"], picks[0]["number"])
         (store.dir / "best").mkdir(exist_ok=True)
@@ -165,7 +180,7 @@ def write_outputs(tune, store, study, results: list[dict], ev, log=None, wall: f
     summary = {"name": tune.name, "digest": tune.digest(), "trials": results, "chosen": [r["number"] for r in picks],
                "best": picks[0] if picks else None, "file_gains": {"evaluation": got[(BASE, False)],
                                                                    "held_out": held.get(BASE)},
-               "held_out": {str(k): v for k, v in held.items() if k != BASE}, "importances": imp}
+               "held_out": {str(k): v for k, v in held.items()}, "importances": imp}
     write_text(store.dir / "results.json", json.dumps(summary, indent=1) + "\n")
     write_text(store.dir / "report.md", markdown(tune, results, picks, got[(BASE, False)], held, imp, wall,
                                                  by_kind(tune, store, picks)))

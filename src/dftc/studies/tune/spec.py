@@ -15,7 +15,7 @@ from pathlib import Path
 
 from dftc.io.schema import MAX_SEED, ScenarioError, integer, num, show
 from dftc.io.scenario import name_or_file, packaged, read_toml
-from dftc.studies.campaign.model import RESERVED, STANDARD, Axis, Campaign
+from dftc.studies.campaign.model import RESERVED, STANDARD, Campaign
 from dftc.studies.campaign.spec import _PATH, from_dict as campaign_from_dict
 from dftc.studies.tune.objective import TERMS, WEIGHTS
 from dftc.studies.tune.ranges import declared_range, fit_range, start_value
