@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
 
-.PHONY: reproduce test docs configurations evaluation robustness campaign tuning bench clean fuzz mutants site schema
+.PHONY: reproduce test docs configurations evaluation robustness campaign tuning tuning-rank bench clean fuzz mutants site schema
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -50,12 +50,13 @@ configurations: $(VENV)/.installed
 evaluation: $(VENV)/.installed
 	$(BIN)/dftc evaluate --out $(OUT)/evaluation --docs docs
 
-# every observer level and controller under the realistic preset, over many seeds -> docs/ROBUSTNESS.md
+# every observer level and controller under the realistic preset, over many seeds, with the study gains and
+# the shipped tuned ones (src/dftc/tuned/) -> docs/ROBUSTNESS.md
 robustness: $(VENV)/.installed
 	$(BIN)/dftc robustness --out $(OUT)/robustness --docs docs
 
 # the shipped fault campaign (both paper arms, every fault kind x magnitude x joint x controller x
-# observer level, 10 seeds) on a local Dask cluster -> docs/CAMPAIGNS.md
+# observer level x the study and the tuned gains, 10 seeds) on a local Dask cluster -> docs/CAMPAIGNS.md
 campaign: $(VENV)/.installed
 	$(BIN)/dftc campaign campaign_paper --out $(OUT)/campaign --docs docs
 
@@ -69,9 +70,13 @@ site: $(VENV)/.installed-docs
 	@echo "site: $(OUT)/site/index.html"
 
 # every controller with every observer level tuned on A and B (dftc tune), judged on held-out seeds
-# -> docs/TUNING.md and docs/tuned/ (resumable: rerun after an interruption)
+# -> docs/TUNING.md and src/dftc/tuned/, which robustness and campaign take (resumable: rerun after an interruption)
 tuning: $(VENV)/.installed
 	$(BIN)/dftc tuning --out $(OUT)/tuning --docs docs
+
+# do the tunes' 3 s runs rank trials as 20 s runs do? -> docs/TUNING_RANK.md (about 15 min on 2 cores)
+tuning-rank: $(VENV)/.installed
+	$(BIN)/dftc tuning --rank --out $(OUT)/tuning_rank --docs docs
 
 # the JSON Schema of scenario files -> docs/scenario.schema.json
 schema: $(VENV)/.installed

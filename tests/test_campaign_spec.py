@@ -319,3 +319,68 @@ def test_a_chunk_holds_every_metric_of_its_runs():
     assert [j["threshold"] for j in joints] == report["thresholds"]
     assert (run["isolated_joint"], run["false_alarms"]) == (report["isolated_joint"], report["false_alarms"])
     assert run["detection_delay"] == report["joints"][1]["detection_delay"]
+
+
+def test_axis_gains_takes_the_tuned_file_of_each_variant(tmp_path):
+    import shutil
+    from dftc.io.scenario import load
+    from dftc.io.frozen import thaw
+    from dftc.io.toml_out import dumps
+    from dftc.studies.tuned_gains import tuned_path
+    raw = with_("axes/gains", ["file", "tuned"])
+    raw["axes"]["observer"] = ["torque_sensor"]
+    raw["set"]["controller.k2"] = 20.0
+    c = spec.from_dict(raw)
+    rows = expand.runs(c)
+    assert len(rows) == 2 * expand.count(spec.from_dict(with_("axes/observer", ["torque_sensor"])))
+    assert {r["gains"] for r in rows} == {"file", "tuned"}
+    # a run with gains "tuned" carries its (arm, controller, observer)'s tuned fields over [set]'s
+    for ctrl in ("dftc", "pid"):
+        file = load(tuned_path("paper_config_a", ctrl, "torque_sensor")).given
+        k = next(i for i, r in enumerate(rows) if r["gains"] == "tuned" and r["controller"] == ctrl)
+        sc = expand.scenario_of(c, rows[k], k)
+        assert sc.observer["bandwidth"] == file["observer"]["bandwidth"] and sc.observer["level"] == "torque_sensor"
+        assert sc.controller["kind"] == ctrl and sc.controller["k2"] == file["controller"]["k2"]
+        if ctrl == "pid":
+            assert sc.baselines["pid"]["bandwidth"] == file["baselines"]["pid"]["bandwidth"]
+        same = next(i for i, r in enumerate(rows) if {**r, "gains": "tuned"} == rows[k] and r["gains"] == "file")
+        assert expand.scenario_of(c, rows[same], same).controller["k2"] == 20.0
+    # the two gains are two calibration groups; a campaign without the axis runs "file" and keeps its digest
+    assert len({expand.calibration_key(r) for r in rows}) == 2 * len({expand.calibration_key(r) for r in
+                                                                     expand.runs(spec.from_dict(with_("axes/observer", ["torque_sensor"])))})
+    assert {r["gains"] for r in expand.runs(spec.from_dict(BASE))} == {"file"}
+    # the digest follows the tuned files' content
+    folder = tmp_path / "tuned"
+    shutil.copytree(tuned_path("paper_config_a", "dftc", "local").parent, folder)
+    raw["tuned"] = str(folder)
+    d0 = spec.from_dict(raw).digest()
+    p = folder / "paper_config_a__pid__torque_sensor.toml"
+    given = thaw(load(p).given)
+    given["baselines"]["pid"]["bandwidth"] = 12.5
+    p.write_text(dumps(given))
+    assert spec.from_dict(raw).digest() != d0
+    k = next(i for i, r in enumerate(expand.runs(spec.from_dict(raw))) if r["gains"] == "tuned" and r["controller"] == "pid")
+    assert expand.scenario_of(spec.from_dict(raw), expand.runs(spec.from_dict(raw))[k], k).baselines["pid"]["bandwidth"] == 12.5
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"tuned": "nowhere"}, "tuned: nowhere is not a folder"),
+    ({"tuned": 3}, "tuned: a folder of tuned gains"),
+    ({"axes/gains": ["best"]}, "axes.gains"),
+])
+def test_bad_tuned_gains_are_refused_in_one_line(change, message):
+    raw = copy.deepcopy(BASE)
+    for path, value in change.items():
+        raw = with_(path, value, raw)
+    with pytest.raises(ScenarioError, match=message) as exc:
+        spec.from_dict(raw)
+    assert "\n" not in str(exc.value)
+
+
+def test_tuned_gains_need_a_file_for_every_variant_and_the_axis(tmp_path):
+    raw = with_("axes/gains", ["tuned"])
+    raw["tuned"] = str(tmp_path)
+    with pytest.raises(ScenarioError, match="no tuned gains for arm paper_config_a, controller dftc, observer local"):
+        spec.from_dict(raw)
+    with pytest.raises(ScenarioError, match="tuned: only with axes.gains"):
+        spec.from_dict({**copy.deepcopy(BASE), "tuned": str(tmp_path)})

@@ -11,6 +11,10 @@ from scipy.stats import chi2
 from dftc.analysis import fdi
 from dftc.studies import robustness as R
 from dftc.engine.batch import simulate_many
+from dftc.io.scenario import ScenarioError, load
+from dftc.studies.robustness_cases import TUNED_LEVELS
+from dftc.studies.robustness_tuned import gains_view
+from dftc.studies.tuned_gains import tuned_path
 
 
 def _row(rng, completed=True, calibrated=True, **more):
@@ -67,7 +71,8 @@ def test_poisson_interval_is_garwoods():
 
 
 SMALL = R.Plan(seeds=2, bases=("paper_config_a", "library_incipient_a"), controllers=("dftc", "pid"), duration=2.5,
-               divergence_seeds=1, diagnosis_seeds=1, false_alarm_runs=4, sweep_seeds=1, noise=(2.0,), mismatch=(0.0,))
+               divergence_seeds=1, diagnosis_seeds=1, false_alarm_runs=4, sweep_seeds=1, noise=(2.0,), mismatch=(0.0,),
+               tuned_seeds=1, tuned_false_alarm_runs=2)
 
 
 def test_calibration_runs_have_their_own_noise_and_are_shared():
@@ -97,6 +102,35 @@ def test_calibration_runs_have_their_own_noise_and_are_shared():
     assert sorted({e.run.run for e in fa}) == [0, 6]
 
 
+def test_tuned_entries_carry_the_shipped_tuned_gains_and_the_control_rows(tmp_path):
+    entries = R.tuned_entries(SMALL)
+    tuned = [e for e in entries if e.labels["study"] == "tuned"]
+    for e in tuned:
+        c, lv = e.labels["controller"], e.labels["observer"]
+        file = load(tuned_path("paper_config_a", c, lv)).given
+        assert e.run.observer["level"] == lv and e.run.seed == 21 and len(e.calibration) == 5
+        if e.labels["gains"] == "tuned":
+            assert all(e.run.fdi[k] == v for k, v in file.get("fdi", {}).items() if k in ("margin", "filter"))
+            if c == "dftc":
+                assert all(e.run.controller[k] == file["controller"][k] for k in ("k2", "mu", "rho1", "rho2"))
+            else:
+                assert e.run.baselines["pid"]["bandwidth"] == file["baselines"]["pid"]["bandwidth"]
+        elif c == "dftc":
+            assert e.run.controller["k2"] == R.STUDY_GAINS["controller.k2"]
+    assert any(e.run.controller["k2"] != R.STUDY_GAINS["controller.k2"] for e in tuned
+               if e.labels["gains"] == "tuned" and e.labels["controller"] == "dftc")
+    # the tuned and the study gains of one variant are different runs, with calibrations of their own
+    assert len({R.run_key(e.run) for e in tuned}) == len(tuned)
+    # every part removed together is the union of the cases; the preset off keeps the rate
+    together = R.DIAGNOSIS_CASES["every part removed"]
+    assert together["sensors.delay"] == 0 and together["actuators.bandwidth"] == 0.0
+    assert together["uncertainty.payload_mass"] == 0.0 and together["sensors.velocity"] == "measured"
+    off = R.study_variant(R.realistic("paper_config_a"), "dftc", "local", 1, changes=R.DIAGNOSIS_CASES["preset off"])
+    assert off.preset == "ideal" and off.simulation["control_period"] == R.CONTROL_PERIOD and off.is_ideal()
+    with pytest.raises(ScenarioError, match="no tuned gains for arm paper_config_a, controller dftc"):
+        R.tuned_entries(R.Plan(bases=("paper_config_a",), tuned=str(tmp_path)))
+
+
 def test_a_short_study_end_to_end(tmp_path):
     doc = R.robustness(tmp_path / "out", docs_dir=tmp_path / "docs", threads=1, _plan=SMALL)
     saved = json.loads((tmp_path / "out" / "robustness.json").read_text())
@@ -109,10 +143,22 @@ def test_a_short_study_end_to_end(tmp_path):
     assert count("false_alarm") == 3 * 4
     assert count("noise_sweep") == count("mismatch_sweep") == 1 * 3 * 1
     assert count("diagnosis") == 3 * len(R.DIAGNOSIS_CASES) * 1      # dftc at every level of paper_config_a
+    # the shipped tuned gains against the study gains on paper_config_a, seed 21, every built-in level
+    assert count("tuned") == 2 * len(TUNED_LEVELS) * 2 * 1
+    assert count("false_alarm_tuned") == len(TUNED_LEVELS) * 2
+    assert {r["seed"] for r in rows if r["study"] in ("tuned", "false_alarm_tuned")} == {21}
+    tuned_view = gains_view(saved, "tuned")
+    assert {r["observer"] for r in tuned_view.s["false_alarm"]} == set(TUNED_LEVELS)
+    assert len(tuned_view.s["main"]) == 2 * len(TUNED_LEVELS)
+    text = (tmp_path / "docs" / "ROBUSTNESS.md").read_text()
+    assert "## After tuning" in text and "### False alarms with the tuned gains" in text
     # calibration runs: the two configuration-A scenarios share theirs; each sweep point has its own
-    assert saved["meta"]["calibration_runs_simulated"] == 2 * 3 * 2 * 5 + 2 * 3 * 1 * 5
+    # the tuned study's: 5 per (variant, gains) with a distinct run; its fault-free hours share them
+    tuned_cal = {R.run_key(c) for e in R.tuned_entries(SMALL) for c in e.calibration}
+    assert len(tuned_cal) == 5 * len({R.run_key(e.run) for e in R.tuned_entries(SMALL) if e.labels["study"] == "tuned"})
+    assert saved["meta"]["calibration_runs_simulated"] == 2 * 3 * 2 * 5 + 2 * 3 * 1 * 5 + len(tuned_cal)
     for r in rows:
-        if r["completed"] and r["study"] != "false_alarm":
+        if r["completed"] and r["study"] not in ("false_alarm", "false_alarm_tuned"):
             for key in ("nrmse", "tracking_faulty", "tracking_worst"):
                 assert isinstance(r[key], float) and math.isfinite(r[key]), (r["study"], key)
         if r["calibrated"]:

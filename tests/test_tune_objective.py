@@ -3,6 +3,7 @@ best and the Pareto front; the TOML writer the best scenario is written with."""
 import math
 import tomllib
 
+import numpy as np
 import pytest
 
 from dftc.studies.tune import objective as ob
@@ -73,7 +74,11 @@ def test_weighted_objective_constraints_and_penalty():
 def test_an_uncalibrated_run_counts_as_diverged_and_alarms_count_in_fault_free_runs_only():
     runs = [run(0, "none", calibrated=False), run(1, false_alarms=5), run(2, "none", false_alarms=1)]
     v = ob.violations(runs, CONSTRAINTS)
-    assert (v["diverged"], v["false_alarms"]) == (1, 1)
+    assert (v["diverged"], v["false_alarms"], v["faulty_false_alarms"], v["violation"]) == (1, 1, 5, 2.0)
+    # a limit on the faulty runs' false alarms counts what exceeds it
+    tight = ob.violations(runs, {**CONSTRAINTS, "faulty_false_alarms": 2})
+    assert tight["violation"] == 2.0 + 3.0
+    assert ob.violations(runs, {**CONSTRAINTS, "faulty_false_alarms": 5})["violation"] == 2.0
 
 
 def test_an_infeasible_trial_is_never_best_and_the_front_keeps_the_non_dominated():
@@ -99,3 +104,24 @@ def test_toml_writer_round_trips_every_shipped_scenario():
     back = tomllib.loads(dumps(odd))
     assert back["a b"] == 1 and back["s"] == odd["s"] and back["t"] == odd["t"]
     assert [math.copysign(1, x) for x in back["x"]] == [1, 1, -1] and back["x"][0] == 1.5e-300
+
+
+def test_the_perfect_estimate_bound_is_the_faults_peak_against_the_threshold():
+    from dftc.studies.tune.reach import peak, reachable
+    assert peak("incipient", 64.0, {"ramp": 1.0}, 0.05) == pytest.approx(3.2)
+    assert peak("incipient", -64.0, {"ramp": 0.02}, 0.05) == 64.0
+    assert peak("bias", -16.0, {}, 0.05) == 16.0
+    assert peak("oscillatory", 8.0, {"frequency": 10.0, "phase": 0.0}, 0.05) == pytest.approx(8.0 * np.sin(0.5), rel=1e-9)
+    assert peak("oscillatory", 8.0, {"frequency": 31.4, "phase": 0.0}, 0.1) == pytest.approx(8.0, rel=1e-6)
+    assert peak("intermittent", 4.0, {"period": 0.5, "duty": 0.5}, 0.01) == 4.0
+    assert peak("stuck", 0.0, {}, 0.05) is None and peak("loss_of_effectiveness", 0.5, {}, 0.05) is None
+
+    def row(i, kind, m, joint=1, calibrated=True):
+        return {"run_id": i, "fault_kind": kind, "fault_magnitude": m, "calibrated": calibrated, "faulty_joint": joint}
+    runs = [row(0, "incipient", 64.0), row(1, "incipient", 64.0, 2), row(2, "incipient", 16.0), row(3, "none", None, None),
+            row(4, "incipient", 64.0, calibrated=False), row(5, "stuck", None)]
+    joints = [{"run_id": i, "joint": j, "threshold": t} for i, j, t in
+              [(0, 1, 3.0), (0, 2, 9.0), (1, 1, 1.0), (1, 2, 3.5), (2, 1, 0.5), (2, 2, 0.5), (4, 1, 0.1), (5, 1, 0.1)]]
+    # peaks 3.2, 3.2, 0.8 against the faulty joints' thresholds 3.0, 3.5, 0.5: two of three
+    assert reachable(runs, joints, {"incipient": {"ramp": 1.0}}, 0.05) == pytest.approx(2 / 3)
+    assert reachable([runs[5]], joints, {}, 0.05) is None

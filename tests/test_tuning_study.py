@@ -23,7 +23,7 @@ def test_every_controller_and_observer_level_on_both_arms_with_the_same_budget(t
 def test_one_variant_end_to_end(tmp_path):
     docs = tmp_path / "docs"
     doc = run_study(tmp_path / "out", docs, trials=2, workers=1, only={"paper_config_a__dftc__torque_sensor"},
-                    log=None)
+                    log=None, tuned=tmp_path / "tuned")
     (row,) = doc["variants"]
     assert row["trials"] == 2 and set(row["held_out"]) >= {"paper", "study"}
     # the held-out set: 5 seeds x 2 payloads x (fault-free + 3 faults x 2 joints) = 70 runs per set of gains
@@ -35,5 +35,5 @@ def test_one_variant_end_to_end(tmp_path):
     assert "| dftc | torque_sensor | paper |" in text and "| dftc | torque_sensor | study |" in text
     assert row["best"] is not None      # a trial, or the file's own gains where no trial beats them
     assert "| dftc | torque_sensor | tuned |" in text
-    assert (docs / "tuned" / "paper_config_a__dftc__torque_sensor.toml").is_file()
+    assert (tmp_path / "tuned" / "paper_config_a__dftc__torque_sensor.toml").is_file()
     assert "| dftc, torque sensor: detects and isolates ≥ 95 % of faults within 50 ms | paper_config_a |" in text

@@ -219,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_DIVERGED if any(diverged(rows) for rows in results.values()) else 0
         if args.command == "robustness":
             from dftc.studies.robustness import robustness
-            robustness(args.out, args.docs, args.threads, args.seeds, log=print)
+            robustness(args.out, args.docs, args.threads, args.seeds, log=print, tuned=args.tuned)
             print(f"rows: {Path(args.out) / 'robustness.json'}")
             return 0
         if args.command == "reproduce":

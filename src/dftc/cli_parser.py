@@ -70,11 +70,13 @@ def _parser() -> argparse.ArgumentParser:
         "Run the paper's and the library faults under the realistic preset (model mismatch, payload, "
         "sensors, actuators, a 1 kHz bus) over many seeds, each judged against its own fault-free "
         "calibration runs; false alarms per hour, the RBF networks on and off, noise and mismatch "
-        "sweeps; write DIR/robustness.json."))
+        "sweeps, the study gains against the tuned ones; write DIR/robustness.json."))
     rb.add_argument("--out", default="out/robustness", help="output folder (default: out/robustness)")
     rb.add_argument("--docs", default=None, help="also write ROBUSTNESS.md and figures/ into this folder")
     rb.add_argument("--threads", type=int, default=None, help="cores (default: all)")
     rb.add_argument("--seeds", type=_seeds, default=20, help="seeds per variant (default: 20)")
+    rb.add_argument("--tuned", default=None, metavar="DIR", help="the tuned gains' folder of <arm>__<controller>__"
+                    "<observer>.toml files (default: the shipped ones, written by make tuning)")
     cg = sub.add_parser("campaign", help="a fault campaign on Dask: FILE --out DIR (or: campaign replay DIR RUN)",
                         description=(
         "Run a campaign file (or a shipped campaign: " + ", ".join(_shipped_campaigns()) + "): every run of its "
@@ -104,13 +106,16 @@ def _parser() -> argparse.ArgumentParser:
         "Tune every controller with every observer level on configurations A and B under the realistic preset, "
         "with the same budget for each (dftc tune on one LocalCluster), and judge the paper's, the study's and "
         "the tuned gains on held-out seeds and faults; write DIR/tuning.json (with --docs: TUNING.md and "
-        "tuned/<variant>.toml). Rerunning resumes every tune where it stopped."))
+        "src/dftc/tuned/<variant>.toml). Rerunning resumes every tune where it stopped."))
     tg.add_argument("--out", default="out/tuning", help="output folder (default: out/tuning)")
-    tg.add_argument("--docs", default=None, help="also write TUNING.md and tuned/ into this folder")
+    tg.add_argument("--docs", default=None, help="also write TUNING.md into this folder and the tuned files into "
+                    "the package (src/dftc/tuned/)")
     tg.add_argument("--trials", type=_positive, default=None, help="trials per variant (default: 24)")
     tg.add_argument("--workers", type=_positive, default=None, help="worker processes (default: one per core)")
     tg.add_argument("--only", nargs="+", default=None, metavar="VARIANT",
                     help="only these variants (arm__controller__observer)")
+    tg.add_argument("--rank", action="store_true", help="instead: do 3 s runs rank trials as 20 s runs do? "
+                    "(two variants' tunes, every trial on the held-out set at both lengths; TUNING_RANK.md)")
     sc_ = sub.add_parser("schema", help="print the JSON Schema of scenario files (registered components included)",
                          description="The JSON Schema (draft 2020-12) of a scenario file, from the same declarations "
                                      "the scenario check uses; docs/scenario.schema.json is this output.")

@@ -64,6 +64,12 @@ def tuning_command(args) -> int:
     prepare_output(args.out)
     if args.docs is not None:
         prepare_output(args.docs, option="--docs")
+    if args.rank:
+        from dftc.studies.tuning_rank import rank_study
+        rank_study(args.out, args.docs, args.workers, log=lambda m: print(m, file=sys.stderr))
+        print(f"rows: {Path(args.out) / 'rank.json'}" + (f"; report: {Path(args.docs) / 'TUNING_RANK.md'}"
+                                                          if args.docs else ""))
+        return 0
     run_study(args.out, args.docs, args.trials or TRIALS, args.workers, set(args.only or ()) or None,
               log=lambda m: print(m, file=sys.stderr))
     print(f"rows: {Path(args.out) / 'tuning.json'}" + (f"; report: {Path(args.docs) / 'TUNING.md'}" if args.docs else ""))

@@ -15,7 +15,11 @@ period written explicitly (the paper files write 1e-4 s), dt unchanged. Studies 
 * ``noise_sweep`` / ``mismatch_sweep``: dftc on paper_config_a as the torque sensor's noise grows
   and as the model's spreads grow;
 * ``diagnosis``: on the paper's configurations, dftc at every observer level and every variant that
-  diverges in most seeds, with one part of the preset removed at a time (what limits it).
+  diverges in most seeds, with one part of the preset removed at a time, all of them together, and the
+  preset off (what limits it);
+* ``tuned`` / ``false_alarm_tuned``: on the paper's configurations, every controller at every built-in
+  observer level with the study gains and with the shipped tuned gains (studies/tuned_gains.py), on
+  seeds no tune saw, and the tuned dftc's fault-free hour per level.
 
 Each judged run with a fault is judged by FDI (analysis/fdi.py) against the thresholds of its own
 ``fdi.calibration_runs`` fault-free runs (reproduce.fault_free_runs: the run's seed, run numbers
@@ -49,7 +53,7 @@ from dftc.studies.robustness_cases import (  # noqa: F401  (re-exported)
     RECORD_BUDGET_MB, RELATIVE_SPREADS, SPREAD_CAP, STUDY_GAINS, SWEEP_BASE, Entry, Plan)
 from dftc.studies.robustness_plan import (  # noqa: F401  (re-exported)
     diagnosed, diagnosis_entries, false_alarm_plan, false_alarm_runs, mismatch_changes, plan_entries, realistic,
-    study_variant)
+    study_variant, tuned_entries)
 from dftc.studies.robustness_runs import (  # noqa: F401  (re-exported)
     faulty_joint, measure, run_entries, run_key, simulate_unique, tracking_after)
 from dftc.studies.robustness_stats import (  # noqa: F401  (re-exported)
@@ -73,16 +77,17 @@ def _cpu_seconds() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def robustness(out_dir, docs_dir=None, threads=None, seeds=20, log=None, _plan: Plan | None = None) -> dict:
+def robustness(out_dir, docs_dir=None, threads=None, seeds=20, log=None, _plan: Plan | None = None,
+               tuned=None) -> dict:
     """Run the studies; write DIR/robustness.json (every row, the summaries and how they were made),
     DIR/ROBUSTNESS.md and DIR/robustness_sweeps.png, and with ``docs_dir`` DOCS/ROBUSTNESS.md and
     DOCS/figures/robustness_sweeps.png. Returns the JSON document."""
     check_threads(threads)
     check_seeds(seeds)
-    plan = _plan or Plan(seeds=seeds)
+    plan = _plan or Plan(seeds=seeds, tuned=None if tuned is None else str(tuned))
     t0, cpu0 = time.perf_counter(), _cpu_seconds()
     out = Path(out_dir)
-    entries = plan_entries(plan)
+    entries = plan_entries(plan) + tuned_entries(plan)
     if log:
         log(f"robustness: {len(entries)} judged runs planned ({plan.seeds} seeds per variant)")
     calibrations: dict = {}
@@ -107,7 +112,7 @@ def robustness(out_dir, docs_dir=None, threads=None, seeds=20, log=None, _plan: 
         "threads": threads, "plan": {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(plan).items()},
         "calibration_runs": probe.fdi["calibration_runs"], "fdi": thaw(probe.fdi),
         "control_period": probe.simulation["control_period"], "dt": probe.simulation["dt"],
-        "study_gains": STUDY_GAINS, "adaptation_off": ADAPTATION_OFF, "spread_cap": SPREAD_CAP,
+        "study_gains": STUDY_GAINS, "tuned_gains": plan.tuned or "src/dftc/tuned", "adaptation_off": ADAPTATION_OFF, "spread_cap": SPREAD_CAP,
         "mismatch": {str(x): mismatch_changes(x) for x in plan.mismatch},
         "diagnosis_cases": DIAGNOSIS_CASES, "rows": len(rows), **counts,
         "runs_simulated": counts["calibration_runs_simulated"] + counts["judged_runs_simulated"],

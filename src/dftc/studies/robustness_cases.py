@@ -48,6 +48,19 @@ DIAGNOSIS_CASES = {
                                                                      "rotor_inertia_spread", "com_spread")},
     "no payload": {"uncertainty.payload_mass": 0.0},
 }
+# the control rows: every part above removed together (the torque sensor's noise, resolution and bias
+# stay), and the preset off (the same 1 kHz rate and gains)
+DIAGNOSIS_CASES["every part removed"] = {k: v for case in list(DIAGNOSIS_CASES.values()) for k, v in case.items()}
+DIAGNOSIS_CASES["preset off"] = {"preset": "ideal"}
+# study "tuned": the shipped tuned gains (studies/tuned_gains.py) against the study gains on the arms
+# that have them, at every built-in observer level, on seeds no tune saw (the tunes trained on 1 and 2)
+TUNED_BASES = PAPER
+TUNED_LEVELS = ("local", "torque_sensor", "oracle", "momentum", "truth")
+TUNED_SEED_FROM = 21
+GAINS = ("study", "tuned")
+# study "false_alarm_tuned": the tuned dftc's fault-free hour on these (arm, levels): every level on the
+# verdict's false-alarm arm, and the torque-sensor level, the goal's, on B
+TUNED_FALSE_ALARM = {"paper_config_a": TUNED_LEVELS, "paper_config_b": ("torque_sensor",)}
 RECORD_BUDGET_MB = 512         # record buffers of one simulate_many call
 
 
@@ -66,6 +79,9 @@ class Plan:
     noise: tuple = NOISE_POINTS
     mismatch: tuple = MISMATCH_POINTS
     diagnose: bool = True
+    tuned_seeds: int = 5                 # study "tuned": seeds TUNED_SEED_FROM on (0: no such study)
+    tuned: str | None = None             # the tuned files' folder; None: the shipped ones
+    tuned_false_alarm_runs: int | None = None   # per (arm, level); None: enough for FALSE_ALARM_HOURS
 
 
 ONSET_SHARE = 0.5     # with Plan.duration, every fault starts at most at this share of the run

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dftc.studies.robustness_format import PASS_SHARE, SAME_WITHIN, _Study, _table  # noqa: F401
 from dftc.studies.robustness_sections import (_adaptation, _definitions, _diagnosis, _false_alarms, _header,
                                               _practical_as_is, _scenario_tables, _sweeps)
+from dftc.studies.robustness_tuned import after_tuning
 from dftc.studies.robustness_verdicts import BASELINES, DECENTRALIZED_LEVELS, DFTC, verdicts  # noqa: F401
 
 
@@ -25,7 +26,7 @@ def document(doc: dict, image_prefix: str = "figures/") -> str:
              *_table(["source", "claim", "criterion", "measured", "verdict"],
                      [[x["source"], x["claim"], x["criterion"], x["measured"], f"**{x['verdict']}**"] for x in v]),
              "", *_definitions(st), *_practical_as_is(st), *_false_alarms(st), *_adaptation(st),
-             *_sweeps(st, image_prefix), *_diagnosis(st), *_scenario_tables(st)]
+             *_sweeps(st, image_prefix), *_diagnosis(st), *after_tuning(doc), *_scenario_tables(st)]
     return "\n".join(lines).rstrip() + "\n"
 
 

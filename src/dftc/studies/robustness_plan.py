@@ -8,9 +8,11 @@ from dftc.studies.regimes import variant
 from dftc.studies.reproduce import fault_free_runs
 from dftc.studies.robustness_cases import (ADAPTATION_OFF, CONTROL_PERIOD, DIAGNOSIS_BASES, DIAGNOSIS_CASES,
                                            DIAGNOSIS_SHARE, FALSE_ALARM_BASE, FALSE_ALARM_HOURS, LEVELS,
-                                           MISMATCH_KEYS, ONSET_SHARE, RELATIVE_SPREADS, SPREAD_CAP,
-                                           STUDY_GAINS, SWEEP_BASE, Entry, Plan)
+                                           GAINS, MISMATCH_KEYS, ONSET_SHARE, RELATIVE_SPREADS, SPREAD_CAP,
+                                           STUDY_GAINS, SWEEP_BASE, TUNED_BASES, TUNED_FALSE_ALARM, TUNED_LEVELS,
+                                           TUNED_SEED_FROM, Entry, Plan)
 from dftc.studies.robustness_stats import _group, share
+from dftc.studies.tuned_gains import tuned_changes
 from dftc.io.scenario import PAPER, Scenario, shipped
 
 
@@ -30,12 +32,12 @@ def realistic(name: str, plan: Plan = Plan()) -> Scenario:
 def study_variant(base: Scenario, controller: str, observer: str, seed: int, gains: str = "study",
                   faults: bool = True, changes: dict | None = None) -> Scenario:
     """regimes.variant(base, controller, "practical", observer) with ``seed``, STUDY_GAINS on the dftc
-    controllers (``gains = "practical"``: the regime as it is) and any further ``changes``."""
+    controllers (``gains = "practical"``: the regime as it is) and then any further ``changes``."""
     v = variant(base, controller, "practical", observer, faults)
-    more = {"seed": seed, **(changes or {})}
+    more = {"seed": seed}
     if controller.startswith("dftc") and gains == "study":
         more.update(STUDY_GAINS)
-    return v.replace(more)
+    return v.replace({**more, **(changes or {})})
 
 
 def mismatch_changes(factor: float) -> dict:
@@ -54,16 +56,18 @@ def false_alarm_runs(sc: Scenario, hours: float = FALSE_ALARM_HOURS) -> int:
     return math.ceil(hours * 3600.0 / per_run - 1e-9)
 
 
-def false_alarm_plan(sc: Scenario, plan: Plan) -> list[tuple[int, list[int]]]:
-    """(seed, run numbers) of the judged fault-free runs: the main study's seeds 1..``seeds``, each with
-    enough noise realisations for ``plan.false_alarm_runs`` (default: FALSE_ALARM_HOURS) in all. The
-    run numbers are 0 and those after the calibration runs (1..calibration_runs), so that every judged
-    run is judged by the seed's calibration runs, the very thresholds of its faulty runs, and none of
-    them is one of those."""
-    total = plan.false_alarm_runs or false_alarm_runs(sc)
+def false_alarm_plan(sc: Scenario, plan: Plan, total: int | None = None, seeds: range | None = None
+                     ) -> list[tuple[int, list[int]]]:
+    """(seed, run numbers) of the judged fault-free runs: ``seeds`` (default the main study's 1..``seeds``),
+    each with enough noise realisations for ``total`` runs (default ``plan.false_alarm_runs``, else
+    FALSE_ALARM_HOURS) in all. The run numbers are 0 and those after the calibration runs
+    (1..calibration_runs), so that every judged run is judged by the seed's calibration runs, the very
+    thresholds of its faulty runs, and none of them is one of those."""
+    seeds = seeds or range(1, plan.seeds + 1)
+    total = total or plan.false_alarm_runs or false_alarm_runs(sc)
     k = sc.fdi["calibration_runs"]
-    per_seed = math.ceil(total / plan.seeds)
-    return [(s, [0, *range(k + 1, k + per_seed)]) for s in range(1, plan.seeds + 1)]
+    per_seed = math.ceil(total / len(seeds))
+    return [(s, [0, *range(k + 1, k + per_seed)]) for s in seeds]
 
 
 def _labels(study, scenario, controller, observer, seed, **more) -> dict:
@@ -135,4 +139,37 @@ def diagnosis_entries(main_rows: list[dict], plan: Plan = Plan()) -> list[Entry]
             for s in range(1, min(plan.diagnosis_seeds, plan.seeds) + 1):
                 run = study_variant(base, controller, level, s, changes=changes)
                 out.append(Entry(_labels("diagnosis", name, controller, level, s, case=case), run))
+    return out
+
+
+def tuned_entries(plan: Plan = Plan()) -> list[Entry]:
+    """Study "tuned": on TUNED_BASES, every controller at every TUNED_LEVELS level with the study gains and
+    with the shipped tuned gains (label ``gains``), seeds TUNED_SEED_FROM.. (``plan.tuned_seeds`` of them),
+    each judged by its own calibration runs; and study "false_alarm_tuned": dftc with the tuned gains,
+    fault-free, on TUNED_FALSE_ALARM's arms and levels, enough runs on those seeds for FALSE_ALARM_HOURS
+    each."""
+    if not plan.tuned_seeds:
+        return []
+    seeds = range(TUNED_SEED_FROM, TUNED_SEED_FROM + plan.tuned_seeds)
+    out: list[Entry] = []
+    for name in (n for n in TUNED_BASES if n in plan.bases):
+        base = realistic(name, plan)
+        for controller in plan.controllers:
+            for level in TUNED_LEVELS:
+                tuned = tuned_changes(name, controller, level, plan.tuned)
+                for gains in GAINS:
+                    for s in seeds:
+                        run = study_variant(base, controller, level, s, changes=tuned if gains == "tuned" else None)
+                        out.append(Entry(_labels("tuned", name, controller, level, s, gains=gains), run,
+                                         tuple(fault_free_runs(run))))
+        if "dftc" not in plan.controllers:
+            continue
+        for level in TUNED_FALSE_ALARM.get(name, ()):
+            tuned = tuned_changes(name, "dftc", level, plan.tuned)
+            for s, runs in false_alarm_plan(base, plan, plan.tuned_false_alarm_runs, seeds):
+                first = study_variant(base, "dftc", level, s, faults=False, changes=tuned)
+                cal = tuple(fault_free_runs(first))
+                for r in runs:
+                    out.append(Entry(_labels("false_alarm_tuned", name, "dftc", level, s, run=r, gains="tuned"),
+                                     first.replace("run", r), cal))
     return out

@@ -266,7 +266,7 @@ def _diagnosis(st: _Study) -> list[str]:
             cured = [c for c in cases[1:] if (*v, c) in by and by[(*v, c)]["diverged"] == 0.0]
             lines.append(f"- {' '.join(v)} diverges in {_pct(base['diverged'])} of these seeds; "
                          + (f"it completes every run with: {', '.join(cured)}." if cured else
-                            "no single part removed makes it complete every run."))
+                            "no part removed, nor the preset off, makes it complete every run."))
         elif base and base["nrmse"]["median"] is not None:
             parts = []
             for key, what in (("nrmse", "NRMSE"), ("tracking_worst", "worst joint's error")):
@@ -288,8 +288,11 @@ def _diagnosis(st: _Study) -> list[str]:
                 parts.append("it diverges with " + ", ".join(f"{c} ({_pct(by[(*v, c)]['diverged'])})" for c in dv))
             lines.append(f"- {' '.join(v)}: " + "; ".join(parts) + ".")
     return ["## What limits each variant", "",
-            f"Seeds 1–{n}, one part of the preset removed at a time (dftc/studies/robustness.py `DIAGNOSIS_CASES`): median "
-            "NRMSE / median worst-joint tracking error [rad] / share diverged. Diagnosed: dftc at every level on "
-            "the paper's configurations, and any variant there that diverges in most seeds.", "",
+            f"Seeds 1–{n}, one part of the preset removed at a time (dftc/studies/robustness_cases.py "
+            "`DIAGNOSIS_CASES`), and two control rows at the same 1 kHz rate and gains: *every part removed* (all "
+            "of those parts together; the torque sensor's noise, resolution and bias stay) and *preset off* "
+            "(`preset = \"ideal\"`): median NRMSE / median worst-joint tracking error [rad] / share diverged. "
+            "Diagnosed: dftc at every level on the paper's configurations, and any variant there that diverges "
+            "in most seeds.", "",
             *_table(head, body), "", *lines, ""]
 

@@ -82,7 +82,8 @@ def summarize_false_alarms(rows: list[dict], level: float = 0.95) -> dict:
 def summarize(rows: list[dict]) -> dict:
     """Every study's table, computed from the rows alone."""
     by = {s: [r for r in rows if r["study"] == s] for s in
-          ("main", "practical_as_is", "false_alarm", "adaptation", "noise_sweep", "mismatch_sweep", "diagnosis")}
+          ("main", "practical_as_is", "false_alarm", "adaptation", "noise_sweep", "mismatch_sweep", "diagnosis",
+           "tuned", "false_alarm_tuned")}
     out = {
         "main": [{"scenario": k[0], "controller": k[1], "observer": k[2], **summarize_runs(v)}
                  for k, v in _group(by["main"], ("scenario", "controller", "observer")).items()],
@@ -94,6 +95,10 @@ def summarize(rows: list[dict]) -> dict:
                        for k, v in _group(by["adaptation"], ("scenario", "adaptation")).items()],
         "diagnosis": [{"scenario": k[0], "controller": k[1], "observer": k[2], "case": k[3], **summarize_runs(v)}
                       for k, v in _group(by["diagnosis"], ("scenario", "controller", "observer", "case")).items()],
+        "tuned": [{"scenario": k[0], "controller": k[1], "observer": k[2], "gains": k[3], **summarize_runs(v)}
+                  for k, v in _group(by["tuned"], ("scenario", "controller", "observer", "gains")).items()],
+        "false_alarm_tuned": [{"scenario": k[0], "observer": k[1], **summarize_false_alarms(v)}
+                              for k, v in _group(by["false_alarm_tuned"], ("scenario", "observer")).items()],
     }
     for s in ("noise_sweep", "mismatch_sweep"):
         out[s] = [{"point": k[0], "observer": k[1], **summarize_runs(v)}

@@ -5,6 +5,7 @@ import shutil
 from pathlib import Path
 
 from dftc.io.atomic import write_text
+from dftc.studies.tuned_gains import TUNED_DIR
 
 GAINS = ("paper", "study", "tuned")
 
@@ -85,10 +86,13 @@ def goals(rows: list[dict]) -> list[str]:
     return out + [""]
 
 
-def write_doc(doc: dict, out: Path, docs: Path) -> None:
+def write_doc(doc: dict, out: Path, docs: Path, tuned: Path | None = None) -> None:
+    """docs/TUNING.md, and each variant's best.toml into ``tuned`` (default: the package's tuned/, which
+    make robustness and make campaign take)."""
     rows = doc["variants"]
-    tuned = docs / "tuned"
+    tuned = Path(tuned or TUNED_DIR)
     tuned.mkdir(parents=True, exist_ok=True)
+    Path(docs).mkdir(parents=True, exist_ok=True)
     for r in rows:
         name = f"{r['arm']}__{r['controller']}__{r['observer']}"
         src = out / name / "best.toml"
@@ -109,8 +113,9 @@ def write_doc(doc: dict, out: Path, docs: Path) -> None:
              "payload, fault-free runs and bias faults of 16 and 64 N m and an incipient fault of 64 N m (1 s ramp) on "
              "every joint. Gains: **paper**, the shipped file in the printed regime (DFTC controllers only); "
              "**study**, campaign_paper's gains (the practical regime with k2 = 20, mu = 20, rho2 = 2, eta_g = 0; "
-             "the baselines' own defaults); **tuned**, the best feasible trial (its file: docs/tuned/<arm>__"
-             "<controller>__<observer>.toml, which `dftc run` runs). Rates with 95 % Wilson intervals; false alarms "
+             "the baselines' own defaults); **tuned**, the best feasible trial (its file: src/dftc/tuned/<arm>__"
+             "<controller>__<observer>.toml, which `dftc run` runs, and make robustness and a campaign's axis gains "
+             "take). Rates with 95 % Wilson intervals; false alarms "
              "over the monitored time of all runs (healthy joints of faulty runs included) with the exact Poisson "
              "upper bound; the detection delay's 90th percentile over the detected faults; medians otherwise.",
              "", f"Cost: {work / 60:.0f} min of worker time for all the tunes and held-out runs together (the chunks' "

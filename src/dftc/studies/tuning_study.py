@@ -103,9 +103,9 @@ def within(runs: list[dict], delay: float) -> dict:
     return {"successes": ok, "n": len(judged)}
 
 
-def run_study(out, docs=None, trials: int = TRIALS, workers=None, only=None, log=print) -> dict:
+def run_study(out, docs=None, trials: int = TRIALS, workers=None, only=None, log=print, tuned=None) -> dict:
     """Every variant's tune in DIR/<variant>/ (resumable), the paper gains' held-out runs, and
-    DIR/tuning.json; with ``docs``, docs/TUNING.md and docs/tuned/<variant>.toml."""
+    DIR/tuning.json; with ``docs``, docs/TUNING.md and ``tuned``/<variant>.toml (default src/dftc/tuned/)."""
     from dftc.studies.campaign.execute import connect
     from dftc.studies.campaign.summary import rates
     from dftc.studies.tune import from_dict, run_tune
@@ -160,5 +160,5 @@ def run_study(out, docs=None, trials: int = TRIALS, workers=None, only=None, log
     doc = {"trials": trials, "generation": GENERATION, "variants": rows}
     write_text(out / "tuning.json", json.dumps(doc, indent=1, default=str) + "\n")
     if docs is not None:
-        write_doc(doc, out, Path(docs))
+        write_doc(doc, out, Path(docs), tuned)
     return doc

@@ -16,6 +16,7 @@ AXES = {
     "controller": pa.string(),       # dftc | dftc_nocomp | pid | smc | computed_torque
     "observer": pa.string(),         # local | torque_sensor | oracle
     "regime": pa.string(),           # paper | practical (the DFTC gain regime)
+    "gains": pa.string(),            # file | tuned (studies/tuned_gains.py)
     "preset": pa.string(),           # ideal | realistic
     "seed": pa.int64(),              # the scenario seed (model draws and noise)
     "fault_kind": pa.string(),       # none | base | a library kind (components/faults.py)

@@ -1,6 +1,6 @@
 """A campaign's runs: the grid (or the seeded random samples), each run's scenario, the chunks.
 
-Grid order (run ids 0..N-1): base, controller, regime, observer, preset, the dotted-path axes in
+Grid order (run ids 0..N-1): base, controller, regime, observer, gains, preset, the dotted-path axes in
 file order, seed, then the fault: kind, magnitude, joint, onset. An axis that does not apply to a
 run collapses (the regime of a baseline controller, the magnitude of a kind without one, the
 joint of ``none``; ``base`` keeps the base scenario's faults), so no two runs are the same run.
@@ -20,11 +20,12 @@ import math
 
 from dftc.engine import noise
 from dftc.studies.regimes import variant
-from dftc.io.schema import ScenarioError, show
+from dftc.io.schema import LEVEL_ALIASES, ScenarioError, show
 from dftc.studies.campaign.model import FAULT_AXES, MAGNITUDE, Axis, Campaign
+from dftc.studies.tuned_gains import tuned_changes
 
 S_SAMPLER = 201
-OUTER = ("controller", "regime", "observer", "preset", "seed")   # the standard axes but the fault's
+OUTER = ("controller", "regime", "observer", "gains", "preset", "seed")   # the standard axes but the fault's
 CHECKED_VALUES = 200       # values of one axis that check_runs builds a scenario for
 
 
@@ -75,7 +76,7 @@ def _value(c: Campaign, base: str, name: str):
     """The value a run takes where the campaign has no axis ``name``."""
     sc = c.scenarios[base]
     return {"controller": _base_controller(sc), "observer": sc.observer["level"], "regime": sc.controller["regime"],
-            "preset": sc.preset, "seed": sc.seed}[name]
+            "gains": "file", "preset": sc.preset, "seed": sc.seed}[name]
 
 
 def _outer(c: Campaign, base: str) -> list[dict]:
@@ -90,7 +91,7 @@ def _outer(c: Campaign, base: str) -> list[dict]:
     regimes = c.axes["regime"].grid() if "regime" in c.axes else (_value(c, base, "regime"),)
     combos = [{**d, "regime": r} for d in combos
               for r in (regimes if d["controller"].startswith("dftc") else (None,))]
-    for name in ("observer", "preset"):
+    for name in ("observer", "gains", "preset"):
         extend(name, c.axes[name].grid() if name in c.axes else (_value(c, base, name),))
     for p in c.paths:
         extend(p, c.axes[p].grid())
@@ -107,7 +108,7 @@ def count(c: Campaign) -> int:
         ctrl = c.axes["controller"].grid() if "controller" in c.axes else (_value(c, base, "controller"),)
         nreg = c.axes["regime"].size() if "regime" in c.axes else 1
         outer = sum(nreg if x.startswith("dftc") else 1 for x in ctrl)
-        for name in ("observer", "preset", "seed", *c.paths):
+        for name in ("observer", "gains", "preset", "seed", *c.paths):
             outer *= c.axes[name].size() if name in c.axes else 1
         total += outer * len(_fault_variants(c, base))
     return total
@@ -152,6 +153,8 @@ def sample(c: Campaign, run_id: int) -> dict:
     d["seed"] = _draw(c, run_id, next(k), c.axes["seed"]) if "seed" in c.axes else _value(c, base, "seed")
     kind = _draw(c, run_id, next(k), c.axes["fault_kind"]) if "fault_kind" in c.axes else "base"
     mk, jk, ok = next(k), next(k), next(k)
+    # drawn last, so that a campaign without the axis draws what it drew before there was one
+    d["gains"] = _draw(c, run_id, next(k), c.axes["gains"]) if "gains" in c.axes else "file"
     if kind == "base":
         return _axes_row(d, ("base", None, *_first_fault(c.scenarios[base])))
     m = _draw(c, run_id, mk, c.axes["fault_magnitude"][kind]) if kind in MAGNITUDE else None
@@ -192,6 +195,9 @@ def scenario_of(c: Campaign, axes: dict, run_id: int):
     regime = axes["regime"] if ctrl.startswith("dftc") else base.controller["regime"]
     sc = variant(base, ctrl, regime, axes["observer"])
     changes = {**c.set, "name": run_name(c, run_id), "seed": axes["seed"], "preset": axes["preset"]}
+    if axes.get("gains") == "tuned":      # the tuned file's gains over [set]'s (a dotted axis still wins)
+        level = LEVEL_ALIASES.get(axes["observer"], axes["observer"])
+        changes.update(tuned_changes(base.name, ctrl, level, c.tuned))
     faults = fault_of(c, axes)
     if faults is not None:
         changes["faults"] = faults

@@ -5,8 +5,10 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from dftc.io.schema import num
+from dftc.studies.tuned_gains import TUNED_DIR
 
 MAX_RUNS = 200_000            # runs of one campaign (the expansion is held in memory)
 MAX_VALUES = 10_000           # values of one axis
@@ -22,8 +24,9 @@ SEVERITY = {**{k: 1 for k in MAGNITUDE}, "saturation": -1}
 # the kinds' other parameters where the campaign does not write them ([fault_parameters.<kind>])
 FAULT_DEFAULTS = {"incipient": {"ramp": 1.0}, "intermittent": {"period": 0.5, "duty": 0.5},
                   "oscillatory": {"frequency": 31.41592653589793, "phase": 0.0}}
-STANDARD = ("controller", "observer", "regime", "preset", "seed", "fault_kind", "fault_joint", "fault_magnitude",
-            "fault_onset")
+STANDARD = ("controller", "observer", "regime", "gains", "preset", "seed", "fault_kind", "fault_joint",
+            "fault_magnitude", "fault_onset")
+GAINS = ("file", "tuned")     # axis gains: the run's own, or the tuned file of its (base, controller, observer)
 FAULT_AXES = ("fault_kind", "fault_joint", "fault_magnitude", "fault_onset")
 SAMPLERS = ("from", "uniform", "loguniform")
 # scenario paths that an axis sets: [set] may not write them
@@ -31,7 +34,7 @@ RESERVED = {"name": "the run's name", "seed": "axis seed", "preset": "axis prese
             "faults": "the fault axes", "observer.level": "axis observer", "controller.kind": "axis controller",
             "controller.compensate": "axis controller", "controller.regime": "axis regime"}
 TOP = {"name", "description", "bases", "mode", "samples", "sampler_seed", "chunk_size", "set", "axes",
-       "fault_parameters", "recovery"}
+       "fault_parameters", "recovery", "tuned"}
 RECOVERY = {"time": (num(0.0, 3600.0), 1.0), "tolerance": (num(0.0, 1e3, lo_open=True), 0.05)}
 
 
@@ -77,6 +80,7 @@ class Campaign:
     recovery: dict                 # time, tolerance
     source: str = "<dict>"
     raw: dict = field(default_factory=dict, repr=False, compare=False)
+    tuned: str | None = None       # the tuned gains' folder (axis gains = "tuned"); None: the shipped ones
 
     def normalized(self) -> dict:
         """Everything that decides the runs and their results, as plain JSON data."""
@@ -85,7 +89,16 @@ class Campaign:
         return {"name": self.name, "bases": list(self.bases), "mode": self.mode, "samples": self.samples,
                 "sampler_seed": self.sampler_seed, "chunk_size": self.chunk_size, "set": self.set, "axes": axes,
                 "paths": list(self.paths), "fault_parameters": self.fault_parameters, "recovery": self.recovery,
-                "base_scenarios": {b: sc.to_dict() for b, sc in self.scenarios.items()}}
+                "base_scenarios": {b: sc.to_dict() for b, sc in self.scenarios.items()}, **self._tuned_part()}
+
+    def _tuned_part(self) -> dict:
+        """The tuned files the runs take (by content), only for a campaign that takes them: every other
+        campaign's digest stays what it was."""
+        if "gains" not in self.axes or "tuned" not in self.axes["gains"].grid():
+            return {}
+        folder = Path(self.tuned or TUNED_DIR)
+        return {"tuned": {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
+                          for p in sorted(folder.glob("*__*__*.toml"))}}
 
     def digest(self) -> str:
         """sha256 of normalized(): two campaigns with the same digest run the same runs."""

@@ -15,9 +15,11 @@ from dftc.io.scenario import SHIPPED, Scenario, load as load_scenario, name_or_f
 from dftc.io.schema import (LEVEL_ALIASES, MAX_SEED, REGIMES, ScenarioError, check_tree, integer,
     name as check_name, num, show, text)
 
-from dftc.studies.campaign.expand import check_runs, count
+from dftc.studies.campaign.expand import _base_controller, check_runs, count
 from dftc.studies.campaign.model import (  # noqa: F401  (the campaign's data, re-exported)
-    MAX_RUNS, MAX_VALUES, MAX_BASES, MODES, FAULT_KINDS, MAGNITUDE, SEVERITY, FAULT_DEFAULTS, STANDARD, FAULT_AXES, SAMPLERS, RESERVED, TOP, RECOVERY, Axis, Campaign)
+    MAX_RUNS, MAX_VALUES, MAX_BASES, MODES, FAULT_KINDS, GAINS, MAGNITUDE, SEVERITY, FAULT_DEFAULTS, STANDARD,
+    FAULT_AXES, SAMPLERS, RESERVED, TOP, RECOVERY, Axis, Campaign)
+from dftc.studies.tuned_gains import tuned_changes
 _PATH = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\[\d+\])*(\.([A-Za-z_][A-Za-z0-9_]*(\[\d+\])*|\d+))*")
 
 
@@ -122,6 +124,7 @@ def _axes(data, random: bool) -> tuple[dict, tuple]:
     if not isinstance(data, dict):
         raise ScenarioError(f"axes: expected a table, got {show(data)}")
     checks = {"controller": _choice(controllers()), "observer": _choice((*observers(), *LEVEL_ALIASES)), "regime": _choice(REGIMES),
+              "gains": _choice(GAINS),
               "preset": _choice(realism.PRESETS_NAMES), "seed": integer(0, MAX_SEED),
               "fault_kind": _choice(FAULT_KINDS), "fault_joint": _joint, "fault_onset": num(0.0, 3600.0)}
     axes, paths = {}, []
@@ -214,6 +217,33 @@ def _base(ref, where: str, source: str) -> Scenario:
         raise ScenarioError(f"{where}: {exc}") from None
 
 
+def _tuned_folder(raw: dict, source: str) -> str | None:
+    """``tuned``: a folder of tuned files, relative to the campaign file (None: the shipped ones)."""
+    if "tuned" not in raw:
+        return None
+    v = raw["tuned"]
+    if not isinstance(v, str) or not v:
+        raise ScenarioError(f"tuned: a folder of tuned gains (<arm>__<controller>__<observer>.toml), got {show(v)}")
+    folder = Path(v) if Path(v).is_absolute() or source.startswith("<") else Path(source).parent / v
+    if not folder.is_dir():
+        raise ScenarioError(f"tuned: {v} is not a folder")
+    return str(folder)
+
+
+def _check_tuned(c: Campaign) -> None:
+    """With axis gains = "tuned", every (base, controller, observer) it runs has its tuned file."""
+    if "gains" not in c.axes or "tuned" not in c.axes["gains"].grid():
+        if "tuned" in c.raw:
+            raise ScenarioError("tuned: only with axes.gains = [..., \"tuned\"] (the runs that take the tuned gains)")
+        return
+    for base in c.bases:
+        ctrls = c.axes["controller"].grid() if "controller" in c.axes else (_base_controller(c.scenarios[base]),)
+        levels = c.axes["observer"].grid() if "observer" in c.axes else (c.scenarios[base].observer["level"],)
+        for ctrl in ctrls:
+            for level in levels:
+                tuned_changes(c.scenarios[base].name, ctrl, LEVEL_ALIASES.get(level, level), c.tuned)
+
+
 def from_dict(raw: dict, source: str = "<dict>") -> Campaign:
     """Validate a parsed campaign table (ScenarioError on the first problem)."""
     if not isinstance(raw, dict):
@@ -265,7 +295,9 @@ def from_dict(raw: dict, source: str = "<dict>") -> Campaign:
             raise ScenarioError(f"axes.fault_magnitude.{kind}: {kind!r} is not in axes.fault_kind")
     campaign = Campaign(name, description, tuple(bases_raw), scenarios, mode, samples, sampler_seed, chunk_size,
                         sets, axes, paths, _fault_parameters(raw.get("fault_parameters", {})),
-                        _table("recovery", raw.get("recovery", {}), RECOVERY), source, raw)
+                        _table("recovery", raw.get("recovery", {}), RECOVERY), source, raw,
+                        _tuned_folder(raw, source))
+    _check_tuned(campaign)
     n = count(campaign)
     if n > MAX_RUNS:
         raise ScenarioError(f"axes: the grid has {n} runs, more than {MAX_RUNS}; use fewer values or "

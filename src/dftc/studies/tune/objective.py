@@ -95,13 +95,19 @@ def terms(runs: list[dict], joints: list[dict], tolerance: float, bandwidth: flo
     }
 
 
+NO_LIMIT = 10 ** 9        # a constraint the file leaves out: no limit
+
+
 def violations(runs: list[dict], constraints: dict) -> dict:
-    """{"diverged", "false_alarms", "violation"}: runs that did not complete or were not calibrated,
-    false alarms in the fault-free runs, and by how much they exceed the file's limits together."""
+    """{"diverged", "false_alarms", "faulty_false_alarms", "violation"}: runs that did not complete or were
+    not calibrated, false alarms in the fault-free runs and in the faulty runs, and by how much they exceed
+    the file's limits together (faulty_false_alarms: no limit unless the file sets one)."""
     diverged = sum(1 for r in runs if not r["completed"] or not r["calibrated"])
     alarms = sum(int(r["false_alarms"] or 0) for r in runs if r["fault_kind"] == "none" and r["calibrated"])
-    over = max(0, diverged - constraints["diverged"]) + max(0, alarms - constraints["false_alarms"])
-    return {"diverged": diverged, "false_alarms": alarms, "violation": float(over)}
+    faulty = sum(int(r["false_alarms"] or 0) for r in runs if r["fault_kind"] != "none" and r["calibrated"])
+    over = (max(0, diverged - constraints["diverged"]) + max(0, alarms - constraints["false_alarms"])
+            + max(0, faulty - constraints.get("faulty_false_alarms", NO_LIMIT)))
+    return {"diverged": diverged, "false_alarms": alarms, "faulty_false_alarms": faulty, "violation": float(over)}
 
 
 def weighted(t: dict, weights: dict) -> float:

@@ -20,14 +20,17 @@ BASE = "base"      # the file's own gains
 
 def chosen(tune, results: list[dict], file_gains: dict | None = None) -> list[dict]:
     """The gains the held-out set runs: the Pareto front's first held_out_trials, or the best feasible
-    trial; where the file's own gains (``file_gains``, their result on the evaluation set) are feasible
-    and better than every trial, those (a tune never hands back worse gains than it was given)."""
+    trial; the file's own gains (``file_gains``, their result on the evaluation set) where feasible are a
+    candidate too: on the front where no trial dominates them, and the best where better than every
+    trial (a tune never hands back worse gains than it was given)."""
+    own = [file_gains] if file_gains is not None and file_gains["feasible"] else []
     if tune.multi:
-        f = objective.front(results, tune.objectives)
-        return sorted(f, key=lambda r: ([r["terms"][k] for k in tune.objectives], r["number"]))[:tune.held_out_trials]
+        f = objective.front(results + own, tune.objectives)
+        return sorted(f, key=lambda r: ([r["terms"][k] for k in tune.objectives], r["number"] == BASE,
+                                        -1 if r["number"] == BASE else r["number"]))[:tune.held_out_trials]
     b = objective.best(results)
-    if file_gains is not None and file_gains["feasible"] and (b is None or file_gains["objective"] < b["objective"]):
-        return [file_gains]
+    if own and (b is None or file_gains["objective"] < b["objective"]):
+        return own
     return [b] if b else []
 
 
@@ -68,24 +71,31 @@ def _row(label: str, res: dict | None) -> str:
 
 
 def by_kind(tune, store, picks) -> list[str]:
-    """On the held-out set: each chosen trial's share of faults isolated within delay_scale, by fault kind."""
+    """On the held-out set: each chosen trial's share of faults isolated within delay_scale, by fault kind,
+    and the most a perfect estimate could isolate within it against the same thresholds (reach.py)."""
     from dftc.studies.campaign.store import Store
     from dftc.studies.tune.objective import in_time
+    from dftc.studies.tune.reach import reachable
     lines = []
     for r in picks:
         runs = Store(store.trial_dir(r["number"], True)).read("runs").to_pylist()
+        joints = Store(store.trial_dir(r["number"], True)).read("joints").to_pylist()
         kinds = [k for k in dict.fromkeys(x["fault_kind"] for x in runs) if k != "none"]
         cells = []
         for k in kinds:
-            share = in_time([x for x in runs if x["fault_kind"] == k], tune.delay_scale)
-            n = sum(1 for x in runs if x["fault_kind"] == k)
-            cells.append(f"{k} {'–' if share is None else f'{100 * share:.0f} %'} of {n}")
+            mine = [x for x in runs if x["fault_kind"] == k]
+            share = in_time(mine, tune.delay_scale)
+            bound = reachable(mine, joints, tune.held_out.fault_parameters, tune.delay_scale)
+            cells.append(f"{k} {'–' if share is None else f'{100 * share:.0f} %'} of {len(mine)}"
+                         + ("" if bound is None else f" (a perfect estimate: at most {100 * bound:.0f} %)"))
         alarms = sum(int(x["false_alarms"] or 0) for x in runs if x["fault_kind"] != "none")
         lines.append(f"- trial {r['number']}: " + ", ".join(cells)
                      + f"; false alarms in the faulty runs (healthy joints, or before the onset): {alarms}")
     if not lines:
         return []
-    return ["", f"Held-out faults isolated within {tune.delay_scale * 1e3:g} ms of their onset, by kind:", ""] + lines
+    return ["", f"Held-out faults isolated within {tune.delay_scale * 1e3:g} ms of their onset, by kind (in "
+                f"brackets: the share whose torque exceeds its joint's threshold within {tune.delay_scale * 1e3:g} "
+                "ms, the most an estimate no larger than the fault could isolate):", ""] + lines
 
 
 def markdown(tune, results, picks, train_base, held, importances, wall, kinds=()) -> str:

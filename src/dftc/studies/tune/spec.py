@@ -17,14 +17,15 @@ from dftc.io.schema import MAX_SEED, ScenarioError, integer, num, show
 from dftc.io.scenario import name_or_file, packaged, read_toml
 from dftc.studies.campaign.model import RESERVED, STANDARD, Campaign
 from dftc.studies.campaign.spec import _PATH, from_dict as campaign_from_dict
-from dftc.studies.tune.objective import TERMS, WEIGHTS
+from dftc.studies.tune.objective import NO_LIMIT, TERMS, WEIGHTS
 from dftc.studies.tune.ranges import declared_range, fit_range, start_value
 
 SAMPLERS = ("tpe", "cmaes", "nsga2", "random")
 TUNE_KEYS = {"sampler", "seed", "trials", "generation", "params", "objective", "constraints", "held_out_trials",
              "delay_scale"}
 OBJECTIVE_KEYS = {"weights", "objectives"}
-CONSTRAINT_KEYS = {"false_alarms": 0, "diverged": 0}
+# faulty_false_alarms: false alarms in the faulty runs (healthy joints, or the faulty one before its onset)
+CONSTRAINT_KEYS = {"false_alarms": 0, "diverged": 0, "faulty_false_alarms": NO_LIMIT}
 MAX_TRIALS = 100_000
 MAX_PARAMS = 64
 
@@ -57,7 +58,7 @@ class Tune:
     generation: int               # trials proposed (asked) together, then told in trial order
     weights: dict                 # term -> weight of the single objective
     objectives: tuple             # terms of a multi-objective tune (empty: one weighted objective)
-    constraints: dict             # most diverged runs, most false alarms in fault-free runs
+    constraints: dict             # most diverged runs, most false alarms in fault-free and in faulty runs
     held_out_trials: int          # trials of the Pareto front checked on the held-out set
     delay_scale: float            # s: the detection delay that costs as much as one unit of the other terms
     source: str = "<dict>"
@@ -199,7 +200,7 @@ def from_dict(raw: dict, source: str = "<dict>") -> Tune:
         raise ScenarioError("tune.generation: nsga2's population is the generation; at least 2")
     cons = _table("tune.constraints", tune.get("constraints", {}))
     _unknown("tune.constraints", cons, CONSTRAINT_KEYS)
-    constraints = {k: integer(0, 10 ** 9)(f"tune.constraints.{k}", cons.get(k, d)) for k, d in CONSTRAINT_KEYS.items()}
+    constraints = {k: integer(0, NO_LIMIT)(f"tune.constraints.{k}", cons.get(k, d)) for k, d in CONSTRAINT_KEYS.items()}
     params_raw = tune.get("params")
     if params_raw is None:
         raise ScenarioError("tune.params: required, a table of dotted scenario paths and their ranges "
