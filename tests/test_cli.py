@@ -233,14 +233,19 @@ def test_run_short(tmp_path, capsys):
         assert np.all(f_a[t < 0.2 - 1e-9, 0] == 0.0)
         assert np.all(f_a[t >= 0.2 - 1e-9, 0] == 8.0)
         assert np.all(f_a[:, 1] == 0.0)
-        # the metrics are those of the trace
+        # the metrics are those of every control sample, which the recorded fifth comes close to
         u = z["u"]
         for i, j in enumerate(m["joints"]):
-            assert j["torque_rms"] == pytest.approx(math.sqrt(np.mean(u[:, i] ** 2)), rel=1e-9)
-            assert j["coupling_rms"] == pytest.approx(math.sqrt(np.mean(z["coupling"][:, i] ** 2)), rel=1e-9)
+            assert j["torque_rms"] == pytest.approx(math.sqrt(np.mean(u[:, i] ** 2)), rel=1e-2)
+            assert j["coupling_rms"] == pytest.approx(math.sqrt(np.mean(z["coupling"][:, i] ** 2)), rel=1e-2)
         # tracking: the run starts on the reference and stays close to it over 0.5 s
         assert np.max(np.abs(z["q_d"] - z["q"])) < 0.5
         assert bool(z["completed"]) is True
+    # ... and trace.npz recomputes them (its tallies)
+    from dftc.analysis.metrics import run_metrics
+    from dftc.io.trace import Trace
+    from dftc.studies.outputs import json_safe
+    assert json_safe(run_metrics(Trace.load(d / "trace.npz")))["joints"] == m["joints"]
 
 
 def _gut_controller(raw):
@@ -300,7 +305,7 @@ def test_run_four_joints(tmp_path, capsys):
 
 
 def test_run_reports_detection_from_its_fault_free_twin(tmp_path, capsys):
-    """A run with faults also runs its fault-free twin (same batch) for the FDI thresholds."""
+    """A run with faults also runs its fault-free twin (first) for the FDI thresholds."""
     raw = raw_a()
     raw["name"] = "sensed_a"
     raw["faults"][0]["onset"] = 1.2

@@ -19,16 +19,26 @@ run's first fault onset is the isolated (faulty) joint. Alarm episodes (rising
 edges) on a healthy joint, or on a faulty joint before its own fault onset, are
 false alarms.
 
-All times are those of trace.t, i.e. of the recorded samples: detection times
-and delays are resolved to the record period (trace.record_period), not to the
-integration step. Everything here is recomputable from trace.npz.
+Times are those of the control samples, whatever ``simulation.record_every``:
+detection times and delays resolve to the control period, not to the integration
+step. A run recorded at every sample is judged from its samples; one that skipped
+samples from what its loop tallied at every one (analysis/tallies.py): the residual
+filtered at the control period (the same recurrence and coefficient, so for a run
+that completes the same numbers bit for bit), its largest value from arm_after on,
+and its alarms against each set of thresholds the run was handed (engine/watch.py
+Watch; the campaign, the robustness study, `dftc run`, compare and reproduce
+simulate the calibration runs first to hand them over). Judged against thresholds
+it was not handed, such a run falls back to its recorded samples, whose times
+resolve to the record period. Everything here is recomputable from trace.npz.
 """
 from __future__ import annotations
 
 import numpy as np
 from scipy.signal import lfilter
 
+from dftc.analysis import tallies
 from dftc.analysis.metrics import own_onsets
+from dftc.engine import tally as T
 from dftc.io.schema import MAX_RUN
 from dftc.io.trace import Trace
 
@@ -89,12 +99,15 @@ def thresholds(fault_free: Trace | list[Trace], settings: dict) -> np.ndarray:
     if not fault_free.completed:
         raise ValueError("fdi: the fault-free twin diverged, so it calibrates no threshold")
     arm_after = float(settings["arm_after"])
-    counted = np.asarray(fault_free.t) >= arm_after
-    if not counted.any():
-        end = float(fault_free.t[-1]) if fault_free.t.size else None
-        raise ValueError(f"fdi.arm_after = {arm_after} s: the fault-free trace has no sample at or after it "
-                         f"(it ends at {end} s)")
-    r = residual(fault_free, float(settings["filter"]))[counted]
+    if tallies.used(fault_free) and tallies.fdi_matches(fault_free, settings):
+        if not tallies.run_value(fault_free, T.COUNTED):
+            _unarmed(arm_after, tallies.last_time(fault_free))
+        r = fault_free.tally["joints"][None, :, T.RES_MAX]     # the largest residual from arm_after on
+    else:
+        counted = np.asarray(fault_free.t) >= arm_after
+        if not counted.any():
+            _unarmed(arm_after, float(fault_free.t[-1]) if fault_free.t.size else None)
+        r = residual(fault_free, float(settings["filter"]))[counted]
     with np.errstate(over="ignore"):
         thr = np.maximum(float(settings["margin"]) * r.max(axis=0), float(settings["floor"]))
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(thr))):
@@ -103,12 +116,33 @@ def thresholds(fault_free: Trace | list[Trace], settings: dict) -> np.ndarray:
     return thr
 
 
+def _unarmed(arm_after: float, end: float | None):
+    raise ValueError(f"fdi.arm_after = {arm_after} s: the fault-free trace has no sample at or after it "
+                     f"(it ends at {end} s)")
+
+
 def calibrate(fault_free: Trace, settings: dict) -> tuple[list[float] | None, str | None]:
     """(thresholds(), None) of one calibration run as floats, or (None, why it calibrates nothing)."""
     try:
         return [float(x) for x in thresholds(fault_free, settings)], None
     except ValueError as exc:
         return None, str(exc)
+
+
+def monitored_s(trace: Trace, settings: dict) -> float:
+    """The time the run is judged for alarms: its control samples from ``arm_after`` on x the period."""
+    if tallies.used(trace) and tallies.fdi_matches(trace, settings):
+        return tallies.run_value(trace, T.COUNTED) * trace.control_period
+    return float(np.count_nonzero(trace.t >= float(settings["arm_after"]))) * trace.record_period
+
+
+def calibrated(fault_free: Trace | list[Trace], settings: dict) -> tuple:
+    """thresholds() as a run's engine/watch.py Watch takes them: (thresholds,), or () where the
+    fault-free run(s) calibrate none."""
+    try:
+        return (thresholds(fault_free, settings),)
+    except ValueError:
+        return ()
 
 
 def combine(per_run: list[tuple]) -> tuple[np.ndarray | None, str | None]:
@@ -135,13 +169,18 @@ def detect(trace: Trace, thr: np.ndarray, settings: dict) -> dict:
     (rising edges; an alarm already on at the first counted sample is one
     episode) on healthy joints, plus those on a faulty joint that start before
     its earliest onset; in a run without faults every episode is false. Times
-    are sample times of trace.t, so they resolve to the record period.
+    are those of the control samples: the run's tallies where it skipped samples and was
+    handed ``thr`` (engine/watch.py Watch), else trace.t.
     """
-    t = np.asarray(trace.t, dtype=float)
     thr = np.asarray(thr, dtype=float).reshape(-1)
     n = trace.n_joints
     if thr.shape != (n,):
         raise ValueError(f"fdi: {thr.size} thresholds for a trace with {n} joints")
+    if tallies.used(trace) and tallies.fdi_matches(trace, settings):
+        alarms = tallies.alarms_of(trace, thr)
+        if alarms is not None:
+            return _tallied(trace, thr, alarms)
+    t = np.asarray(trace.t, dtype=float)
     counted = t >= float(settings["arm_after"])
     r = residual(trace, float(settings["filter"]))
     alarm = ((r > thr) | np.isnan(r)) & counted[:, None]
@@ -174,6 +213,23 @@ def detect(trace: Trace, thr: np.ndarray, settings: dict) -> dict:
         joints.append({"joint": j, "threshold": float(thr[i]), "first_alarm": first_alarm,
                        "detection_delay": delay})
     return {"joints": joints, "isolated_joint": isolated, "false_alarms": false_alarms}
+
+
+def _tallied(trace: Trace, thr: np.ndarray, alarms: np.ndarray) -> dict:
+    """detect() from the alarms the loop tallied against ``thr`` (engine/tally.py)."""
+    onsets = own_onsets(trace.fault_joints, trace.fault_onsets)
+    joints, false_alarms, best_time, isolated = [], 0, np.inf, None
+    for i, a in enumerate(alarms):
+        own = onsets.get(i + 1)
+        false_alarms += int(a[T.RISES] if own is None else a[T.RISES_BEFORE])
+        if np.isfinite(a[T.AT_FIRST]) and a[T.AT_FIRST] < best_time:    # strict: ties keep the lower joint
+            best_time, isolated = float(a[T.AT_FIRST]), i + 1
+        joints.append({"joint": i + 1, "threshold": float(thr[i]),
+                       "first_alarm": float(a[T.FIRST]) if np.isfinite(a[T.FIRST]) else None,
+                       "detection_delay": float(a[T.AT_OWN] - own) if own is not None and np.isfinite(a[T.AT_OWN])
+                       else None})
+    return {"joints": joints, "isolated_joint": isolated if trace.fault_onsets else None,
+            "false_alarms": false_alarms}
 
 
 def report(trace: Trace, fault_free: Trace | list[Trace], settings: dict) -> dict:

@@ -15,6 +15,13 @@ t >= post_start, transient_start <= t <= transient_end. A fault-free twin is
 judged over its faulty run's windows with ``windows_of``. Tracking errors in
 rad, fault terms in N m. A metric without samples, or whose value is not finite
 (a diverged run), is None. Everything is recomputable from trace.npz.
+
+The samples are every control sample, whatever ``simulation.record_every``: a run
+recorded at every sample is measured from its samples, one that skipped samples from
+what its loop tallied at every one (analysis/tallies.py), the same numbers to
+rounding. Over windows the run was not told of (a twin simulated without its faulty
+run's onsets in its engine/watch.py Watch), a skipping run falls back to its recorded
+samples.
 """
 from __future__ import annotations
 
@@ -23,11 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dftc.analysis import tallies
+from dftc.engine.watch import POST_DELAY, SETTLE_FRACTION, SETTLE_FROM, own_onsets  # noqa: F401  (the windows')
 from dftc.io.trace import Trace
-
-SETTLE_FRACTION = 0.05
-SETTLE_FROM = 1.0       # s: the pre window starts after the initial transient
-POST_DELAY = 1.0        # s after an onset: where a post window starts and a transient window ends
 
 
 @dataclass(frozen=True)
@@ -57,14 +62,6 @@ def _finite(x) -> float | None:
         return None
     x = float(x)
     return x if math.isfinite(x) else None
-
-
-def own_onsets(fault_joints, fault_onsets) -> dict[int, float]:
-    """Earliest fault onset of each faulty joint (1-based joint -> onset, s)."""
-    out: dict[int, float] = {}
-    for j, onset in zip(fault_joints, fault_onsets):
-        out[int(j)] = min(float(onset), out.get(int(j), math.inf))
-    return out
 
 
 def window_bounds(n_joints: int, fault_joints, fault_onsets) -> list[JointWindows]:
@@ -161,16 +158,48 @@ def settling_time(t: np.ndarray, err: np.ndarray, f: np.ndarray, onset: float) -
     return float(t[k] - onset)
 
 
+def t_end(trace: Trace) -> float | None:
+    """The time of the run's last control sample (None without one)."""
+    if tallies.used(trace):
+        return tallies.last_time(trace)
+    return float(trace.t[-1]) if trace.t.size else None
+
+
 def ratio(a: float | None, b: float | None) -> float | None:
     """a / b for finite a and b > 0, else None."""
     a, b = _finite(a), _finite(b)
     return _finite(a / b) if a is not None and b is not None and b > 0.0 else None
 
 
+def _tallied(trace: Trace, windows: list[JointWindows], own: dict) -> list[dict] | None:
+    """joint_metrics' values from the tallies (analysis/tallies.py), None if a window is not tallied."""
+    out = []
+    for i, w in enumerate(windows):
+        pre, post = tallies.span(trace, i, w.pre_start, w.pre_end), tallies.span(trace, i, w.post_start)
+        whole = tallies.span(trace, i)
+        if pre is None or post is None or whole is None:
+            return None
+        onset = own.get(w.joint)
+        rmse_f = post.rms(tallies.D)
+        out.append({
+            "joint": w.joint, "faulty": onset is not None, "fault_onset": onset,
+            "tracking_rmse_pre": pre.rms(tallies.E), "tracking_rmse_post": post.rms(tallies.E),
+            "tracking_max_post": post.max(tallies.E), "fault_estimate_rmse": rmse_f,
+            "fault_estimate_nrmse": ratio(rmse_f, post.rms(tallies.F)) if onset is not None else None,
+            "fault_settling_time": tallies.settling(trace, i, onset) if onset is not None else None,
+            "coupling_rms": whole.rms(tallies.Z), "torque_rms": whole.rms(tallies.U),
+            "torque_tv": tallies.variation(trace, i)})
+    return out
+
+
 def joint_metrics(trace: Trace, windows_of: Trace | None = None) -> list[dict]:
     """The per-joint metrics listed in README (one dict per joint, joint numbers 1-based), over
     the windows of ``trace`` or of ``windows_of``; ``faulty``, ``fault_onset`` and the settling
     time are those of ``trace``'s own faults."""
+    if tallies.used(trace):
+        rows = _tallied(trace, trace_windows(trace, windows_of), own_onsets(trace.fault_joints, trace.fault_onsets))
+        if rows is not None:
+            return rows
     t = trace.t
     with np.errstate(over="ignore", invalid="ignore"):
         e = trace.q_d - trace.q

@@ -15,6 +15,7 @@ import numpy as np
 
 from dftc.engine.generate import loops
 from dftc.engine.inputs import run_inputs
+from dftc.engine.watch import tally_inputs
 from dftc.io.scenario import Scenario
 from dftc.engine.compile_notice import compiling
 from dftc.io.schema import record_bytes, recording
@@ -77,13 +78,17 @@ def _same_arm(a: tuple, b: tuple) -> bool:
     return a[1] is None or all(np.array_equal(a[1][k], b[1][k]) for k in (0, 1, 2, 6))
 
 
-def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list[Trace]:
+def simulate_many(scenarios: list[Scenario], threads: int | None = None, watch: list | None = None) -> list[Trace]:
     """Run every scenario on ``threads`` threads (default: as many as numba may use), each run the
-    same compiled ``run_loop`` as a single simulation, which releases the GIL.
+    same compiled ``run_loop`` as a single simulation, which releases the GIL; ``watch``: one
+    engine/watch.py Watch (or None) per scenario, how its run is judged beyond its own faults.
 
     Each Trace's ``wall_time_s`` is its share of the call's wall time (wall time / B).
     """
     _check_compatible(scenarios)
+    watch = [None] * len(scenarios) if watch is None else list(watch)
+    if len(watch) != len(scenarios):
+        raise BatchError(f"watch: one per scenario, got {len(watch)} for {len(scenarios)}")
     check_threads(threads)
     _check_memory(scenarios)
     built = [build(sc) for sc in scenarios]
@@ -97,15 +102,17 @@ def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list
     B = len(built)
     every = record_every(b0.scenario)
     rec_t, rec = record_buffers(b0, runs=(B,))
+    tallies = [tally_inputs(b, w, every) for b, w in zip(built, watch)]
     out = np.zeros((B, 4), dtype=np.int64)
     run_loop = loops().run_loop
 
     def run(r: int) -> None:      # the compiled loop releases the GIL: the runs go side by side on threads
-        out[r] = run_loop(*run_inputs(built[r], initial_states(built[r]), every, rec_t[r], rec[r]))
+        out[r] = run_loop(*run_inputs(built[r], initial_states(built[r]), every, rec_t[r], rec[r], tallies[r]))
 
     # a zero-step call compiles (or loads from the disk cache) outside the timing
     with compiling(engine_kind(b0)):
-        run_loop(*run_inputs(b0, initial_states(b0), every, rec_t[0, :0], rec[0, :, :0], n_steps=0))
+        run_loop(*run_inputs(b0, initial_states(b0), every, rec_t[0, :0], rec[0, :, :0], tally_inputs(b0, None, every),
+                             n_steps=0))
     t0 = time.perf_counter()
     workers = min(B, threads or numba.config.NUMBA_NUM_THREADS)
     if workers == 1:
@@ -116,4 +123,5 @@ def simulate_many(scenarios: list[Scenario], threads: int | None = None) -> list
             for f in [pool.submit(run, r) for r in range(B)]:
                 f.result()
     wall = time.perf_counter() - t0
-    return [make_trace(b, every, rec_t[r], rec[r], *(int(v) for v in out[r]), wall / B) for r, b in enumerate(built)]
+    return [make_trace(b, every, rec_t[r], rec[r], *(int(v) for v in out[r]), wall / B, tally=tallies[r])
+            for r, b in enumerate(built)]

@@ -166,9 +166,9 @@ def record_buffers(b: Built, runs: tuple = ()) -> tuple[np.ndarray, np.ndarray]:
 
 
 def make_trace(b: Built, every: int, rec_t, rec, got: int, steps: int, status: int, bad: int,
-               wall: float) -> Trace:
-    """Wrap what the loop recorded (views, no copy) as a Trace; a run that stopped early gets
-    ``completed = False`` and the message of ``stop_message``."""
+               wall: float, tally=None) -> Trace:
+    """Wrap what the loop recorded (views, no copy) and tallied (engine/inputs.py Tally) as a Trace;
+    a run that stopped early gets ``completed = False`` and the message of ``stop_message``."""
     sc = b.scenario
     sim = sc.simulation
     message = "" if status == OK else stop_message(b, rec_t, rec, got, steps, status, bad)
@@ -177,7 +177,7 @@ def make_trace(b: Built, every: int, rec_t, rec, got: int, steps: int, status: i
                  record_period=sim["control_period"] * every, duration=sim["duration"],
                  fault_joints=[f["joint"] for f in sc.faults], fault_onsets=[f["onset"] for f in sc.faults],
                  t=rec_t[:got], signals=signals, completed=status == OK, message=message,
-                 wall_time_s=wall, steps=int(steps))
+                 wall_time_s=wall, steps=int(steps), tally=None if tally is None else tally._asdict())
 
 
 def stop_message(b: Built, rec_t, rec, got: int, steps: int, status: int, j: int) -> str:

@@ -1,8 +1,8 @@
 """The compiled loop's inputs, grouped by what they describe (one record each), and
 ``run_inputs``, which makes them (and so the types the loop is compiled for) from a built scenario.
 
-``run_loop(arm, model, faults, traj, modules, grid, record)`` runs one scenario (a batch runs it
-once per scenario, on threads: engine/batch.py). Each record is a named tuple, so the compiled
+``run_loop(arm, model, faults, traj, modules, grid, record, tally)`` runs one scenario (a batch
+runs it once per scenario, on threads: engine/batch.py). Each record is a named tuple, so the compiled
 code reads ``arm.friction`` where it used to take a 25th positional argument.
 """
 from __future__ import annotations
@@ -27,6 +27,9 @@ Modules = namedtuple("Modules", ("params", "states", "networks", "hardware", "ke
 Grid = namedtuple("Grid", ("q0", "dq0", "dt", "n_steps", "ctrl_every", "rec_every", "div_limit"))
 # where the recorded samples go: times (N,) and signals (19, N, n)
 Record = namedtuple("Record", ("t", "signals"))
+# what the loop tallies at every control sample (engine/tally.py, made by engine/watch.py): the
+# breakpoints, each joint's own onset, the spec, sets of thresholds; then what it fills
+Tally = namedtuple("Tally", ("breaks", "onsets", "spec", "thresholds", "segments", "joints", "alarms", "run"))
 # what a joint module reads at a sample (engine/joint.py): its measured position and velocity, its
 # reference and two derivatives, its sensed output torque, what the centralized unit hands its
 # observer and its controller, and the commands its lagging measurement pairs with
@@ -40,10 +43,11 @@ def _own(compiled: tuple) -> tuple:
     return cf, None if chain is None else tuple(np.array(a) for a in chain)
 
 
-def run_inputs(b, states, every: int, rec_t, rec, n_steps: int | None = None) -> tuple:
+def run_inputs(b, states, every: int, rec_t, rec, tally, n_steps: int | None = None) -> tuple:
     """The records ``run_loop`` takes for built scenario ``b`` (engine/build.py Built) with the
-    modules' initial ``states``, recording into ``rec_t``, ``rec``; ``n_steps`` None: the
-    scenario's own. Every array is this run's own or read-only: the loop borrows them."""
+    modules' initial ``states``, recording into ``rec_t``, ``rec`` and tallying into ``tally``
+    (engine/watch.py); ``n_steps`` None: the scenario's own. Every array is this run's own or
+    read-only: the loop borrows them."""
     cf, chain = _own(b.plant.compiled())
     mcf, mchain = _own(b.model.compiled())
     dt = b.scenario.simulation["dt"]
@@ -51,7 +55,8 @@ def run_inputs(b, states, every: int, rec_t, rec, n_steps: int | None = None) ->
             Model(mcf, mchain, np.array(b.model.friction)), b.faults.compiled(dt), b.trajectory,
             Modules(b.params, states, b.networks.arrays(), b.hw, b.key),
             Grid(_vector(b.q0), _vector(b.dq0), float(dt), int(b.n_steps if n_steps is None else n_steps),
-                 int(b.ctrl_every), int(every), float(b.scenario.simulation["divergence_limit"])), Record(rec_t, rec))
+                 int(b.ctrl_every), int(every), float(b.scenario.simulation["divergence_limit"])),
+            Record(rec_t, rec), tally)
 
 
 def _vector(x) -> np.ndarray:

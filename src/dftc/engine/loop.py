@@ -32,6 +32,7 @@ from ..robot.plant import accelerations
 from dftc.engine.trajectory import reference
 from . import central
 from . import hardware as H
+from . import tally as T
 
 # row of each recorded signal in the record array (same order as trace.SIGNALS)
 R_Q, R_QD, R_DQ, R_U, R_FA, R_FAHAT, R_Z, R_X1, R_X2, R_DELTA, R_GHAT, R_E2, R_SP, R_SV = range(14)
@@ -79,7 +80,7 @@ def true_fault_torques(faults, step, t, q, dq, held, tau, f_true):
 
 
 @njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
-def run_loop(arm, model, faults, traj, modules, grid, record, arena):
+def run_loop(arm, model, faults, traj, modules, grid, record, tally, arena, stack):
     """Run grid.n_steps plant steps of size grid.dt; returns (n_recorded, steps_done, status, bad_joint).
 
     Nothing is raised on non-finite or absurd values (IEEE arithmetic, error_model numpy; the
@@ -88,8 +89,9 @@ def run_loop(arm, model, faults, traj, modules, grid, record, arena):
     that sample is recorded, steps_done = the sample's step), or q, dq beyond the divergence
     limit or not finite after a plant step (DIVERGED, steps_done includes that step). The
     samples recorded before it are kept; where the record has room, the slot after them holds
-    the state it stopped in (see ``_stopped``), outside the n_recorded samples.
-    ``arena`` holds the loop's work arrays (at least ``_arena_size`` entries).
+    the state it stopped in (see ``_stopped``), outside the n_recorded samples. In a run that
+    skips samples (tally.spec ACTIVE) every sample a record of every sample would keep goes into ``tally`` (engine/tally.py; ``stack`` its
+    settling stacks). ``arena`` holds the loop's work arrays (``_arena_size`` entries).
 
     The inputs are the records of engine/inputs.py: ``arm`` the plant (the truth), ``model`` the
     modules' nominal model, ``faults`` FaultTable.compiled(dt), ``traj`` = (terms, counts, offsets),
@@ -158,9 +160,10 @@ def run_loop(arm, model, faults, traj, modules, grid, record, arena):
         tau_s[:] = np.nan     # recorded as not measured
     n_rec = 0
     sample = 0
+    tallying = tally.spec[T.ACTIVE] != 0.0
     for k in range(n_steps):
         t = k * dt
-        record = False
+        record = sampled = False
         if k == pickup[0]:
             _pick_up(plant_chain, local, pickup)
         if k % ctrl_every == 0:
@@ -211,6 +214,7 @@ def run_loop(arm, model, faults, traj, modules, grid, record, arena):
                 for i in range(n):
                     held[i] = u[i]
             record = sample % rec_every == 0 and n_rec < rec_t.shape[0]
+            sampled = True
             sample += 1
         if actuators_on:
             H.actuate(hw, command, act, held)
@@ -221,6 +225,9 @@ def run_loop(arm, model, faults, traj, modules, grid, record, arena):
             _record_sensed(qm, dqm, tau_s, taum, held, rec, n_rec)
             rec_t[n_rec] = t
             n_rec += 1
+        if sampled and tallying:       # recorded or not; a recorded sample's coupling is read back
+            T.sample(tally, stack, t, k, jp, js, local, q, qd_now, u, held, tau, work[work.shape[0] - n:], k1v,
+                     rec[R_Z], n_rec - 1 if record else -1)
         for i in range(n):
             qs[i] = q[i] + 0.5 * dt * dq[i]
             dqs[i] = dq[i] + 0.5 * dt * k1v[i]
@@ -362,33 +369,30 @@ def _record(local, jp, js, q, dq, qd, u, held, tau, net, ddq, rec, r):
     """Store one sample; ``held`` is what the healthy actuator delivers for the command u,
     ``tau`` = held + f_a, ``net`` = tau - F(q, dq) as ``accelerations`` left it for this state,
     and ``ddq`` the actual acceleration at this sample; each module's recorded states are the
-    columns its parameter row names (layout.REC).
-
-    The coupling Z_i of Eq (2) follows from the actual acceleration and the plant's own local
-    split: M_i ddq_i + G_i(q_i) + F_i + Z_i = u_i + f_ia (C_i = 0).
-    """
+    columns its parameter row names (layout.REC), the coupling Z_i that of tally.coupling."""
     n = q.shape[0]
     for i in range(n):
         x = js[i]
-        g_i = local[i, 1] * np.sin(q[i]) + local[i, 2] * np.cos(q[i]) + local[i, 3]
         rec[R_Q, r, i] = q[i]
         rec[R_QD, r, i] = qd[i]
         rec[R_DQ, r, i] = dq[i]
         rec[R_U, r, i] = u[i]
         rec[R_FA, r, i] = tau[i] - held[i]
         rec[R_FAHAT, r, i] = x[L.FA_HAT]
-        rec[R_Z, r, i] = net[i] - local[i, 0] * ddq[i] - g_i
+        rec[R_Z, r, i] = T.coupling(local, i, q, net, ddq)
         for k in range(7):
             rec[R_X1 + k, r, i] = x[int(jp[i, L.REC + k])]
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_borrowed(arm, model, faults, traj, modules, grid, record):
+def run_borrowed(arm, model, faults, traj, modules, grid, record, tally):
     """``run_loop`` on borrowed inputs (engine/borrow.py): what a run calls from Python, which
     holds every input array until it returns; its work arrays are carved from one arena, borrowed
-    too and kept alive here until the loop returns."""
+    too and kept alive here until the loop returns, and the settling stacks (committed as they fill)."""
     arena = np.empty(_arena_size(modules.networks, modules.hardware, grid.q0.shape[0]))
+    stack = np.empty((int(tally.spec[T.ROWS]), int(tally.spec[T.CAP]), 2))
     out = run_loop(borrowed(arm), borrowed(model), borrowed(faults), borrowed(traj), borrowed(modules),
-                   borrowed(grid), borrowed(record), borrowed(arena))
+                   borrowed(grid), borrowed(record), borrowed(tally), borrowed(arena), borrowed(stack))
+    T.settle(borrowed(tally), stack, grid.dt, grid.ctrl_every)
     arena[0] = 0.0        # the arena lives until the loop has returned
     return out

@@ -10,9 +10,10 @@ from dftc.io.scenario import Scenario
 from dftc.io.trace import Trace
 
 
-def simulate(sc: Scenario) -> Trace:
-    """Run one scenario to the end (or to divergence) and return what it recorded.
+def simulate(sc: Scenario, watch=None) -> Trace:
+    """Run one scenario to the end (or to divergence) and return what it recorded and tallied
+    (``watch``: engine/watch.py, how it is judged beyond its own faults).
 
     It is a batch of one on one thread (engine/batch.py): the same compiled kernel serves single
     runs and batches, so each kind of arm compiles once."""
-    return simulate_many([sc], threads=1)[0]
+    return simulate_many([sc], threads=1, watch=[watch])[0]

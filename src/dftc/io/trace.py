@@ -14,7 +14,8 @@ SIGNALS = ("q", "q_d", "dq", "u", "f_a", "f_a_hat", "coupling",
 
 @dataclass
 class Trace:
-    """Recorded signals at the controller samples (every ``record_every``-th one).
+    """Recorded signals at the controller samples (every ``record_every``-th one), and what the
+    loop tallied at every one (``tally``, engine/tally.py: the metrics of analysis/ read it).
 
     t (N,) [s]; q, q_d [rad]; dq [rad/s]; u, f_a, f_a_hat, coupling (Z_i of Eq 2) [N m];
     x1_hat, x2_hat, delta_hat, g_hat_o, e2: observer states; s_p, s_v: sliding variables;
@@ -37,6 +38,7 @@ class Trace:
     message: str = ""
     wall_time_s: float = 0.0
     steps: int = 0
+    tally: dict[str, np.ndarray] | None = None    # what the loop tallied at every control sample (engine/tally.py)
 
     def __getattr__(self, name):
         sig = self.__dict__.get("signals")
@@ -54,7 +56,8 @@ class Trace:
                     fault_joints=np.array(self.fault_joints, dtype=np.int64),
                     fault_onsets=np.array(self.fault_onsets, dtype=float),
                     completed=self.completed, message=self.message)
-        np.savez_compressed(path, t=self.t, **self.signals, **meta)
+        tally = {f"tally_{k}": v for k, v in (self.tally or {}).items()}
+        np.savez_compressed(path, t=self.t, **self.signals, **meta, **tally)
 
     @classmethod
     def load(cls, path: str | Path) -> "Trace":
@@ -64,4 +67,5 @@ class Trace:
                        duration=float(z["duration"]), fault_joints=[int(j) for j in z["fault_joints"]],
                        fault_onsets=[float(o) for o in z["fault_onsets"]], t=z["t"],
                        signals={k: z[k] for k in SIGNALS}, completed=bool(z["completed"]),
-                       message=str(z["message"]))
+                       message=str(z["message"]),
+                       tally={k[6:]: z[k] for k in z.files if k.startswith("tally_")} or None)

@@ -14,7 +14,9 @@ Windows are those of analysis/metrics.py, per joint: ``tracking_max_transient`` 
 the joint's transient window (a faulty joint: [own onset, own onset + 1 s]; a healthy one:
 [first onset, last onset + 1 s]), ``post_pre_ratio`` is tracking_rmse_post / tracking_rmse_pre,
 and ``post_pre_ratio_fault_free`` is the same ratio of the fault-free twin over the faulty
-run's windows. A value that is not finite (a diverged run) is None, an empty CSV cell.
+run's windows. A value that is not finite (a diverged run) is None, an empty CSV cell. Each
+call runs the fault-free twins first (told the faulty run's onsets) and hands their thresholds
+to the variants, so that every value is that of every control sample (analysis/tallies.py).
 """
 from __future__ import annotations
 
@@ -28,7 +30,9 @@ import numpy as np
 
 from dftc.io.atomic import replacing, write_text
 from dftc.engine.batch import check_threads, simulate_many
-from dftc.analysis.fdi import calibration_runs
+from dftc.engine.watch import Watch, twin_watch
+from dftc.analysis import tallies
+from dftc.analysis.fdi import calibrated, calibration_runs
 from dftc.analysis.metrics import (SETTLE_FROM, joint_metrics, max_abs, own_onsets, post_mask, pre_mask, ratio,
     rms, trace_windows, transient_mask)
 from dftc.studies.regimes import check_name_room, controllers, observers, variant, variant_name
@@ -114,9 +118,13 @@ def explained_share(err: np.ndarray, z: np.ndarray) -> float | None:
 def transient(trace: Trace) -> list[float | None]:
     """Per joint, max |q_d - q| over its transient window (analysis/metrics.py; None without samples
     there or when not finite)."""
+    out = []
     with np.errstate(over="ignore", invalid="ignore"):
         e = trace.q_d - trace.q
-    return [max_abs(e[transient_mask(trace.t, w), i]) for i, w in enumerate(trace_windows(trace))]
+    for i, w in enumerate(trace_windows(trace)):
+        s = None if w.transient_start is None else tallies.span(trace, i, w.transient_start, w.transient_end, True)
+        out.append(s.max(tallies.E) if s is not None else max_abs(e[transient_mask(trace.t, w), i]))
+    return out
 
 
 def post_pre_ratios(trace: Trace, windows_of: Trace | None = None) -> list[float | None]:
@@ -125,8 +133,26 @@ def post_pre_ratios(trace: Trace, windows_of: Trace | None = None) -> list[float
     with np.errstate(over="ignore", invalid="ignore"):
         e = trace.q_d - trace.q
     t = trace.t
-    return [ratio(rms(e[post_mask(t, w), i]), rms(e[pre_mask(t, w), i]))
-            for i, w in enumerate(trace_windows(trace, windows_of))]
+    out = []
+    for i, w in enumerate(trace_windows(trace, windows_of)):
+        post, pre = tallies.span(trace, i, w.post_start), tallies.span(trace, i, w.pre_start, w.pre_end)
+        if post is not None and pre is not None:
+            out.append(ratio(post.rms(tallies.E), pre.rms(tallies.E)))
+        else:
+            out.append(ratio(rms(e[post_mask(t, w), i]), rms(e[pre_mask(t, w), i])))
+    return out
+
+
+def _tallied_extras(trace: Trace, onset: float) -> list[tuple] | None:
+    """Per joint (coupling_explained, max|f_a_hat| after the first onset, max|f_a| there) from the
+    tallies, or None where the run is measured from its samples."""
+    out = []
+    for i in range(trace.n_joints):
+        settled, after = tallies.span(trace, i, SETTLE_FROM), tallies.span(trace, i, onset)
+        if settled is None or after is None:
+            return None
+        out.append((settled.explained(), after.fault_estimate_max, after.max(tallies.F)))
+    return out
 
 
 def _run_fdi(trace: Trace, twin, settings: dict) -> list[dict]:
@@ -155,12 +181,15 @@ def rows_of_run(controller: str, regime: str, observer: str, trace: Trace, twin,
     settled = trace.t >= SETTLE_FROM
     after = trace.t >= onset
     peak = max_abs(trace.f_a[after])
+    extras = _tallied_extras(trace, onset)
+    if extras is not None:
+        peak = None if any(f is None for _, _, f in extras) else max(f for _, _, f in extras)
     rows = []
     for i, m in enumerate(jm):
         j = m["joint"]
         false_est = None
-        if not m["faulty"] and after.any() and peak is not None and peak > 0.0:
-            false_est = ratio(max_abs(trace.f_a_hat[after, i]), peak)
+        if not m["faulty"] and (extras is not None or after.any()) and peak is not None and peak > 0.0:
+            false_est = ratio(extras[i][1] if extras is not None else max_abs(trace.f_a_hat[after, i]), peak)
         with np.errstate(over="ignore", invalid="ignore"):
             err = trace.f_a_hat[settled, i] - trace.f_a[settled, i]
         row = {"controller": controller, "regime": regime, "observer": observer,
@@ -171,7 +200,8 @@ def rows_of_run(controller: str, regime: str, observer: str, trace: Trace, twin,
             **fdi[i],
             "post_pre_ratio": ratio(m["tracking_rmse_post"], m["tracking_rmse_pre"]),
             "post_pre_ratio_fault_free": free_ratio[i],
-            "coupling_explained": explained_share(err, trace.coupling[settled, i]),
+            "coupling_explained": (extras[i][0] if extras is not None else
+                                   explained_share(err, trace.coupling[settled, i])),
             "false_estimate_ratio": _finite(false_est),
             "completed": bool(trace.completed and all(t.completed for t in twins)),
         })
@@ -217,14 +247,19 @@ def _runs_per_call(sc: Scenario, threads: int | None) -> int:
 
 
 def _run_chunk(chunk, threads, onsets, curves, log) -> list[dict]:
-    """One simulate_many call over variants and their fault-free runs; keeps the rows and the
-    figure's windows (the traces, views of one recording buffer, go when this returns)."""
-    traces = simulate_many([s for _, v, tw in chunk for s in (v, *tw)], threads)
+    """Two simulate_many calls: the variants' fault-free runs (told the faulty run's onsets), then
+    the variants with their thresholds; keeps the rows and the figure's windows (the traces,
+    views of the recording buffers, go when this returns)."""
+    twins = simulate_many([s for _, _, tw in chunk for s in tw], threads,
+                          [twin_watch(v.faults) for _, v, tw in chunk for _ in tw])
+    twins_of_v, at = [], 0
+    for _, _, tw_sc in chunk:
+        twins_of_v.append(twins[at:at + len(tw_sc)])
+        at += len(tw_sc)
+    watch = [Watch(thresholds=calibrated(tw, v_sc.fdi)) for (_, v_sc, _), tw in zip(chunk, twins_of_v)]
+    traces = simulate_many([v for _, v, _ in chunk], threads, watch)
     rows = []
-    at = 0
-    for (controller, regime, observer), v_sc, tw_sc in chunk:
-        tr, tw = traces[at], traces[at + 1:at + 1 + len(tw_sc)]
-        at += 1 + len(tw_sc)
+    for ((controller, regime, observer), v_sc, _), tr, tw in zip(chunk, traces, twins_of_v):
         rows += rows_of_run(controller, regime, observer, tr, tw, v_sc.fdi)
         if not tr.completed and log:
             log(f"{v_sc.name}: {tr.message}")

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dftc.analysis import tallies
 from dftc.io import atomic
 from dftc.io.atomic import write_text
 from dftc.studies.outputs import write_run
@@ -62,11 +63,14 @@ def run_configurations(out: str | Path, docs_dir: str | Path | None = None, name
 
 
 def saturation(sc: Scenario, tr) -> list[float]:
-    """Per joint, the fraction of samples at which the module commands its torque limit."""
+    """Per joint, the fraction of control samples at which the module commands its torque limit."""
     out = []
     for i, j in enumerate(sc.joints):
-        lim = j["torque_limit"]
-        out.append(float(np.mean(np.abs(tr.u[:, i]) >= lim)) if np.isfinite(lim) and len(tr.t) else 0.0)
+        lim, whole = j["torque_limit"], tallies.span(tr, i)
+        if whole is not None:
+            out.append(whole.saturated / whole.count if np.isfinite(lim) and whole.count else 0.0)
+        else:
+            out.append(float(np.mean(np.abs(tr.u[:, i]) >= lim)) if np.isfinite(lim) and len(tr.t) else 0.0)
     return out
 
 

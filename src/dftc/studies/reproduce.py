@@ -15,6 +15,7 @@ from dftc.studies.regimes import check_name_room
 from dftc.io.scenario import PAPER, Scenario, shipped
 from dftc.engine.build import build
 from dftc.engine.sim import simulate
+from dftc.engine.watch import Watch, twin_watch
 
 
 def fault_free_runs(sc: Scenario) -> list[Scenario]:
@@ -95,12 +96,12 @@ def reproduce(out_dir: str | Path, figures: bool = True, check_step: bool = True
     for name in PAPER:
         sc = shipped(name)
         res.scenarios[name] = sc
+        log(f"running {name} without its fault ...")     # first: it sets the run's thresholds
+        twin = simulate(fault_free(sc), twin_watch(sc.faults))
         log(f"running {name} ...")
-        tr = simulate(sc)
+        tr = simulate(sc, Watch(thresholds=fdi.calibrated(twin, sc.fdi)))
         if not tr.completed:
             log(f"{name}: {tr.message}")
-        log(f"running {name} without its fault ...")
-        twin = simulate(fault_free(sc))
         res.metrics[name] = write_run(tr, out, figures, fault_free=twin, fdi_settings=sc.fdi)
         write_run(twin, out, figures=False)
         res.fault_free[name] = json_safe(run_metrics(twin, windows_of=tr))

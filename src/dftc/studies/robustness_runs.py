@@ -20,8 +20,10 @@ import numpy as np
 from dftc.analysis import fdi
 from dftc.io import realism
 from dftc.engine.batch import SHARED_SIMULATION, simulate_many
+from dftc.engine.watch import Watch
 from dftc.io.frozen import thaw
-from dftc.analysis.metrics import joint_metrics, own_onsets, rms
+from dftc.analysis import tallies
+from dftc.analysis.metrics import joint_metrics, own_onsets, rms, t_end
 from dftc.studies.robustness_cases import RECORD_BUDGET_MB, Entry
 from dftc.io.scenario import Scenario
 from dftc.io.schema import record_bytes, recording
@@ -54,7 +56,10 @@ def faulty_joint(trace) -> tuple[int | None, float | None]:
 
 def tracking_after(trace, joint: int, start: float) -> float | None:
     """RMS(q_d − q) of ``joint`` (1-based) over t >= ``start`` (metrics.rms: None without samples or
-    when not finite)."""
+    when not finite), of every control sample."""
+    s = tallies.span(trace, joint - 1, start)
+    if s is not None:
+        return s.rms(tallies.E)
     m = trace.t >= start
     with np.errstate(over="ignore", invalid="ignore"):
         e = trace.q_d[m, joint - 1] - trace.q[m, joint - 1]
@@ -65,10 +70,10 @@ def measure(trace, thresholds: np.ndarray | None, settings: dict) -> dict:
     """The per-run quantities of the module docstring. Without thresholds (no calibration, or one
     that diverged) the FDI fields are None and ``calibrated`` is false."""
     joint, onset = faulty_joint(trace)
-    counted = trace.t >= float(settings["arm_after"])
-    out = {"completed": bool(trace.completed), "t_end": float(trace.t[-1]) if trace.t.size else 0.0,
+    end = t_end(trace)
+    out = {"completed": bool(trace.completed), "t_end": 0.0 if end is None else end,
            "calibrated": thresholds is not None, "faulty_joint": joint,
-           "monitored_s": float(np.count_nonzero(counted)) * trace.record_period,
+           "monitored_s": fdi.monitored_s(trace, settings),
            "nrmse": None, "tracking_faulty": None, "tracking_worst": None, "detection_delay": None,
            "isolated_joint": None, "false_alarms": None,
            "thresholds": None if thresholds is None else [float(x) for x in thresholds]}
@@ -104,15 +109,18 @@ def _spread_order(key: str) -> str:
     return hashlib.sha256(key.encode()).hexdigest()
 
 
-def simulate_unique(scenarios: dict[str, Scenario], reduce, threads=None, log=None, what="runs") -> dict:
-    """reduce(scenario, trace) of every scenario (keyed by run_key), batched by arm and time grid."""
+def simulate_unique(scenarios: dict[str, Scenario], reduce, threads=None, log=None, what="runs",
+                    watch: dict | None = None) -> dict:
+    """reduce(scenario, trace) of every scenario (keyed by run_key), batched by arm and time grid;
+    ``watch``: the engine/watch.py Watch of some of the keys."""
+    watch = watch or {}
     groups: dict[str, list[str]] = defaultdict(list)
     for k in sorted(scenarios, key=_spread_order):
         groups[_batch_group(scenarios[k])].append(k)
     out, done, t0 = {}, 0, time.perf_counter()
     for keys in groups.values():
         for chunk in _chunks(keys, scenarios, RECORD_BUDGET_MB):
-            traces = simulate_many([scenarios[k] for k in chunk], threads)
+            traces = simulate_many([scenarios[k] for k in chunk], threads, [watch.get(k) for k in chunk])
             for k, tr in zip(chunk, traces):
                 out[k] = reduce(scenarios[k], tr)
             del traces
@@ -144,11 +152,16 @@ def run_entries(entries: list[Entry], threads=None, log=None, calibrations: dict
         judged_as[rk].add(cal)
         keys.append((rk, cal))
 
-    def reduce(sc, tr):
-        return {cal: measure(tr, fdi.combine([calibrations[c] for c in cal])[0], sc.fdi)
-                for cal in judged_as[run_key(sc)]}
+    def thresholds(cal):
+        return fdi.combine([calibrations[c] for c in cal])[0]
 
-    measured = simulate_unique(runs, reduce, threads, log, "judged runs")
+    def reduce(sc, tr):
+        return {cal: measure(tr, thresholds(cal), sc.fdi) for cal in judged_as[run_key(sc)]}
+
+    # each judged run is handed its thresholds, so that its loop tallies its alarms at every sample
+    watch = {rk: Watch(thresholds=tuple(t for t in map(thresholds, cals) if t is not None))
+             for rk, cals in judged_as.items()}
+    measured = simulate_unique(runs, reduce, threads, log, "judged runs", watch)
     rows = [{**e.labels, **measured[rk][cal]} for e, (rk, cal) in zip(entries, keys)]
     return rows, {"calibration_runs_simulated": len(need), "judged_runs_simulated": len(runs)}
 

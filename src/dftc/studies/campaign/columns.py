@@ -34,7 +34,7 @@ RUN = {
     "error": pa.string(),            # a run whose scenario could not be built: why (else null)
     "completed": pa.bool_(),         # the run did not diverge
     "message": pa.string(),          # where and why it stopped (metrics.json "message")
-    "t_end": pa.float64(),           # s, the last recorded sample
+    "t_end": pa.float64(),           # s, the last control sample
     "simulated_time": pa.float64(),  # s
     "dt": pa.float64(),
     "control_period": pa.float64(),

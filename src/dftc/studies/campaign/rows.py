@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dftc.analysis import fdi
-from dftc.analysis.metrics import max_abs, run_metrics
+from dftc.analysis import fdi, tallies
+from dftc.analysis.metrics import max_abs, run_metrics, t_end
 from dftc.studies.robustness import faulty_joint
 from dftc.studies.campaign.columns import JOINT, RUN
 
@@ -18,13 +18,18 @@ RENAMED = {"fault_onset": "joint_fault_onset"}
 
 def recovery(trace, start: float, tolerance: float) -> list[tuple[float | None, bool]]:
     """(max |q_d - q| over t >= start, within tolerance) per joint; (None, False) without samples
-    there or with a non-finite one, and not recovered where the run diverged."""
+    there or with a non-finite one, and not recovered where the run diverged. From every control
+    sample: the tallies from ``start`` on (the campaign hands it to the run's Watch), else the samples."""
     m = trace.t >= start
     out = []
     with np.errstate(over="ignore", invalid="ignore"):
         e = trace.q_d[m] - trace.q[m]
     for j in range(trace.n_joints):
-        err = max_abs(e[:, j]) if m.any() and np.isfinite(e[:, j]).all() else None
+        s = tallies.span(trace, j, start)
+        if s is not None:
+            err = s.max(tallies.E)
+        else:
+            err = max_abs(e[:, j]) if m.any() and np.isfinite(e[:, j]).all() else None
         out.append((err, bool(trace.completed and err is not None and err <= tolerance)))
     return out
 
@@ -47,18 +52,17 @@ def measure(axes: dict, run_id: int, chunk: int, sc, trace, thresholds, why: str
     settings = sc.fdi
     det = fdi.detect(trace, thresholds, settings) if thresholds is not None else None
     fj, _ = faulty_joint(trace)
-    counted = trace.t >= float(settings["arm_after"])
     rec = recovery(trace, start, tolerance)
     errs = [e for e, _ in rec]
     run = {**axes, "run_id": run_id, "chunk": chunk, "scenario": sc.name, "run": sc.run, "n_joints": sc.n_joints,
            "error": None, "completed": bool(trace.completed), "message": trace.message or None,
-           "t_end": float(trace.t[-1]) if trace.t.size else None, "simulated_time": m["simulated_time"],
+           "t_end": t_end(trace), "simulated_time": m["simulated_time"],
            "dt": trace.dt, "control_period": trace.control_period, "record_period": trace.record_period,
            "duration": trace.duration, "calibration_runs": int(settings["calibration_runs"]),
            "calibrated": det is not None, "detection_skipped": why if det is None else None,
            "isolated_joint": det["isolated_joint"] if det else None,
            "false_alarms": det["false_alarms"] if det else None,
-           "monitored_s": float(np.count_nonzero(counted)) * trace.record_period,
+           "monitored_s": fdi.monitored_s(trace, settings),
            "faulty_joint": fj, "detected": None, "isolated_correctly": None, "detection_delay": None,
            "estimate_nrmse": m["joints"][fj - 1]["fault_estimate_nrmse"] if fj else None,
            "recovery_from": float(start),

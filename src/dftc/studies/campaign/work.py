@@ -3,8 +3,10 @@ batch (batch.simulate_many, one thread), measured into Arrow tables.
 
 A chunk's result depends on its runs alone: the same chunk gives the same tables on any worker.
 Each judged run is judged against its own fdi.calibration_runs fault-free runs (reproduce.
-fault_free_runs), simulated in the same task; the runs of one calibration group (expand.
-calibration_key: the same axes but the fault) share them, so they are built once per group.
+fault_free_runs), simulated in the same task before it: their thresholds and the run's recovery
+start are handed to its loop (engine/watch.py Watch), which tallies them at every control sample.
+The runs of one calibration group (expand.calibration_key: the same axes but the fault) share
+them, so they are built once per group.
 """
 from __future__ import annotations
 
@@ -13,10 +15,12 @@ import socket
 import time
 from collections import defaultdict
 
+import numpy as np
 import pyarrow as pa
 
 from dftc.analysis import fdi
 from dftc.components import registry
+from dftc.engine.watch import Watch
 from dftc.studies.reproduce import fault_free_runs
 from dftc.studies.robustness import run_key, simulate_unique
 from dftc.io.schema import ScenarioError
@@ -38,6 +42,15 @@ def build(c: Campaign, run_id: int, axes: dict):
         return scenario_of(c, axes, run_id), None
     except ScenarioError as exc:
         return None, str(exc)
+
+
+def _watch(thresholds: list, since: list) -> Watch:
+    """One judged run's Watch: its distinct sets of thresholds (None: not calibrated) and recovery starts."""
+    sets = []
+    for thr in thresholds:
+        if thr is not None and not any(np.array_equal(thr, s) for s in sets):
+            sets.append(thr)
+    return Watch(thresholds=tuple(sets), since=tuple(sorted(set(since))))
 
 
 def run_chunk(c: Campaign, chunk: int, runs: list[tuple[int, dict]], keep: frozenset = frozenset(),
@@ -82,6 +95,8 @@ def run_chunk(c: Campaign, chunk: int, runs: list[tuple[int, dict]], keep: froze
         judged[k].append(rid)
         scenarios.setdefault(k, built[rid][1])
     judged_key = {id(x): k for k, x in scenarios.items()}
+    watch = {k: _watch([fdi.combine([thresholds[x] for x in cal_of[r]])[0] for r in rids],
+                       [recovery_from(c, built[r][0]) for r in rids]) for k, rids in judged.items()}
     results, traces, timing, measuring = {}, {}, {}, [0.0]
 
     def reduce(sc, tr):
@@ -97,7 +112,7 @@ def run_chunk(c: Campaign, chunk: int, runs: list[tuple[int, dict]], keep: froze
         measuring[0] += time.perf_counter() - m0
 
     s0 = time.perf_counter()
-    simulate_unique(scenarios, reduce, threads=1)
+    simulate_unique(scenarios, reduce, threads=1, watch=watch)
     simulating += time.perf_counter() - s0 - measuring[0]
     for rid, (axes, sc, why) in built.items():
         if sc is None:
