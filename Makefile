@@ -56,7 +56,7 @@ robustness: $(VENV)/.installed
 	$(BIN)/dftc robustness --out $(OUT)/robustness --docs docs
 
 # the shipped fault campaign (both paper arms, every fault kind x magnitude x joint x controller x
-# observer level x the study and the tuned gains, 10 seeds) on a local Dask cluster -> docs/CAMPAIGNS.md
+# observer level, the study gains, 10 seeds; docs/campaigns/tuned_paper.toml adds the tuned ones) on a local Dask cluster -> docs/CAMPAIGNS.md
 campaign: $(VENV)/.installed
 	$(BIN)/dftc campaign campaign_paper --out $(OUT)/campaign --docs docs
 
