@@ -74,7 +74,7 @@ site: $(VENV)/.installed-docs
 tuning: $(VENV)/.installed
 	$(BIN)/dftc tuning --out $(OUT)/tuning --docs docs
 
-# do the tunes' 3 s runs rank trials as 20 s runs do? -> docs/TUNING_RANK.md (about 15 min on 2 cores)
+# do the tunes' 3 s runs rank trials as 20 s runs do? -> docs/TUNING_RANK.md (about 10 min on 2 cores)
 tuning-rank: $(VENV)/.installed
 	$(BIN)/dftc tuning --rank --out $(OUT)/tuning_rank --docs docs
 
