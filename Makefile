@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
 
-.PHONY: reproduce test docs configurations evaluation robustness campaign tuning tuning-rank bench clean fuzz mutants site schema
+.PHONY: reproduce test docs configurations evaluation robustness campaign tuning tuning-rank bench bench-fresh clean fuzz mutants site schema
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -88,3 +88,8 @@ clean:
 # benchmarks (references: numpy, solve_ivp, python-control, MuJoCo) -> benchmarks/results.json, RESULTS.md
 bench: $(VENV)/.installed-test
 	$(BIN)/python benchmarks/bench_engine.py
+
+# the quickstart's make reproduce on a fresh clone of HEAD (a new .venv, an empty cache), timed by phase
+# -> benchmarks/fresh_reproduce.json (minutes: it installs every dependency again)
+bench-fresh: $(VENV)/.installed
+	$(BIN)/python benchmarks/fresh_reproduce.py

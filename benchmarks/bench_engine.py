@@ -35,6 +35,9 @@ realism entries (below).
   torque_sensor (user_component_step_ratio), and dftc + local where the loop also serves the user
   components against a process with the built-ins alone (registered_components_cost_ratio), in
   processes of their own (benchmarks/bench_components.py).
+- reproduce_s, reproduce_peak_mem_mb, reproduce_out_mb: `dftc reproduce` in a process of its own (the
+  cache compiled): wall time, peak resident memory, size of its output folder; and the same with
+  ``--record-every 1`` (reproduce_every_sample_*).
 - first_run_s: `dftc run paper_config_a` (run, twin, metrics, figures) in a new process with an
   empty cache, the cache compiled at install (`dftc precompile`, which make runs) present.
 - compile_s_first / compile_s_cached: wall time of a new process that imports dftc and runs a
@@ -430,6 +433,24 @@ def first_run() -> dict:
     return {"first_run_s": min(times)}
 
 
+def reproduce_footprint() -> dict:
+    """``dftc reproduce`` in a process of its own (the cache compiled): its wall time, its peak resident
+    memory (the largest child's, getrusage) and the size of what it writes, by default and with
+    ``--record-every 1`` (every sample kept)."""
+    res = {}
+    for tag, extra in (("", []), ("_every_sample", ["--record-every", "1"])):
+        with tempfile.TemporaryDirectory() as out:
+            t0 = time.perf_counter()
+            code = ("import json, resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True, "
+                    "capture_output=True); print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+            peak = subprocess.run([sys.executable, "-c", code, sys.executable, "-m", "dftc", "reproduce", "--out", out,
+                                   *extra], check=True, capture_output=True, text=True).stdout
+            res[f"reproduce{tag}_s"] = time.perf_counter() - t0
+            res[f"reproduce{tag}_peak_mem_mb"] = int(peak) / 1024
+            res[f"reproduce{tag}_out_mb"] = sum(f.stat().st_size for f in Path(out).rglob("*") if f.is_file()) / 2**20
+    return res
+
+
 def compile_times() -> dict:
     """A 0.01 s run in a new process with nothing compiled (no cache, no installed cache), then
     in the next process."""
@@ -453,12 +474,13 @@ BATCH_BEFORE = 1.215e6
 GOALS = [("numpy_over_dftc_paired_median", ">=", 200.0), ("dftc_over_mujoco_euler_paired_median", "<=", 0.5),
          ("joint_step_us_compiled", "<=", 0.2), ("batch_speedup_2cores", ">=", 1.8),
          ("batch_over_before", ">=", 4.0), ("batch_over_mujoco_rollout", ">=", 3.0), ("first_run_s", "<=", 10.0),
-         ("peak_mem_600s_mb", "<", 150.0), ("scaling_loglog_slope_n4_12", "<=", 2.0),
+         ("peak_mem_600s_mb", "<", 150.0), ("reproduce_peak_mem_mb", "<", 400.0), ("reproduce_out_mb", "<", 60.0),
+         ("scaling_loglog_slope_n4_12", "<=", 2.0),
          ("modular_6dof_real_time_factor", ">=", 40.0),
          ("realism_over_ideal_config_b_paired_median", "<=", 1.25),
          ("realism_over_ideal_config_a_chain_paired_median", "<=", 1.25),
          ("campaign_over_simulate_many", ">=", 0.85), ("user_component_step_ratio", "<=", 1.2),
-         ("registered_components_cost_ratio", "<=", 1.05)]
+         ("registered_components_cost_ratio", "<=", 1.05), ("user_component_first_run_s", "<=", 15.0)]
 
 
 def campaign() -> dict:
@@ -483,8 +505,23 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     from dftc.io.machine import describe
     res = {"machine": describe()}
-    for part in (closed_loop, references, uncompiled, joint_step, parts, batch, realism, campaign, components,
-                 scaling, sensitivity, memory, first_run, compile_times):
+    every = (closed_loop, references, uncompiled, joint_step, parts, batch, realism, campaign, components,
+             scaling, sensitivity, memory, first_run, reproduce_footprint, compile_times)
+    only = next((a.split("=", 1)[1].split(",") for a in argv if a.startswith("--only=")), None)
+    if only:      # these parts again, over the last results of the same machine (RESULTS.md says so)
+        names = {p.__name__: p for p in every}
+        if set(only) - set(names):
+            print(f"--only: parts of {', '.join(names)}, got {','.join(only)}", file=sys.stderr)
+            return 2
+        last = json.loads((HERE / "results.json").read_text())
+        if last["machine"].get("cpu") != res["machine"]["cpu"] or last["machine"]["cpus"] != res["machine"]["cpus"]:
+            print("--only: results.json is of another machine; run make bench", file=sys.stderr)
+            return 2
+        stamp = time.strftime("%Y-%m-%d")
+        res = {**last, "machine": res["machine"],
+               "parts_rerun": {**last.get("parts_rerun", {}), **{k: stamp for k in only}}}
+        every = tuple(names[k] for k in only)
+    for part in every:
         t0 = time.perf_counter()
         res.update(part())
         print(f"{part.__name__}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
@@ -494,7 +531,8 @@ def main(argv=None) -> int:
     res["dftc_over_mujoco_euler"] = d / res["mujoco_euler_us_per_step"]
     # lanes that round as single runs do make one libm call per lane: 2 cores cannot do more
     res["batch_ceiling_libm_2cores"] = 2e9 / res["floor_libm_ns_per_step"]["paper_config_a"]
-    res["goals"] = {k: {"goal": f"{op} {v:g}", "met": bool(eval_goal(res[k], op, v))} for k, op, v in GOALS}
+    res["goals"] = {k: {"goal": f"{op} {v:g}", "met": bool(eval_goal(res[k], op, v))} for k, op, v in GOALS
+                    if k in res}         # a part an --only run over older results did not measure: no verdict
     (HERE / "results.json").write_text(json.dumps(res, indent=2) + "\n")
     (HERE / "RESULTS.md").write_text(markdown(res))
     if "--no-readme" not in argv:
@@ -588,6 +626,15 @@ def readme_block(r: dict) -> str:
         f"- the first run: `dftc run paper_config_a` right after `make` (which compiles the engine at install, "
         f"`dftc precompile`) takes {r['first_run_s']:.1f} s in a new process with an empty cache, the run, its "
         "fault-free twin, the metrics and the figures included (`first_run_s`);",
+        f"- the edit-run loop: examples/super_twisting.py with one line added, run on paper_config_a with "
+        f"`dftc --plugin FILE run`, the built-ins cached: {r['user_component_first_run_s']:.1f} s for the whole "
+        "command (`user_component_first_run_s`);",
+        f"- `dftc reproduce` (both paper configurations, twins, step check, figures, report): "
+        f"{r['reproduce_s']:.0f} s, peak resident memory {r['reproduce_peak_mem_mb']:.0f} MiB, output "
+        f"{r['reproduce_out_mb']:.0f} MiB (`reproduce_*`); with every sample kept (`--record-every 1`) "
+        f"{r['reproduce_every_sample_s']:.0f} s, {r['reproduce_every_sample_peak_mem_mb']:.0f} MiB, "
+        f"{r['reproduce_every_sample_out_mb']:.0f} MiB; `make bench-fresh` times `make reproduce` on a fresh clone "
+        "by phase (benchmarks/fresh_reproduce.json);",
         f"- compiling: {r['compile_s_first']:.1f} s for a short run in a new process with nothing compiled "
         f"(`compile_s_first`), {r['compile_s_cached']:.1f} s in the next process (`compile_s_cached`), "
         "both process wall times with the imports.",
@@ -685,7 +732,11 @@ def markdown(r: dict) -> str:
         f"{', '.join(m.get('instruction_sets', [])) or 'instruction sets not recorded'}, Python {m['python']}, "
         f"numpy {m['numpy']}, numba {m['numba']}, llvmlite {m.get('llvmlite', '?')}, MuJoCo {m.get('mujoco', '?')}); ratios "
         "compare numbers of that run. Configuration A's closed loop (plant + 2 observers + 2 controllers), "
-        "dt = control period = 1e-4 s, except where a section says otherwise.", "",
+        "dt = control period = 1e-4 s, except where a section says otherwise."
+        + (" Parts run again later on the same machine (`python benchmarks/bench_engine.py --only=PART,...`), "
+           "each part's ratios within that part's own run: " + ", ".join(f"{k} ({v})" for k, v in
+                                                                          r["parts_rerun"].items()) + "."
+           if r.get("parts_rerun") else ""), "",
         "## Closed loop, per simulated step of 1e-4 s", "",
         "| implementation | µs per step | × dftc | max abs q difference to dftc [rad] |", "|---|---|---|---|",
         f"| dftc compiled engine (20 s run) | {d:.3f} | 1 | — |",

@@ -199,7 +199,9 @@ def test_digest_changes_with_what_decides_the_runs():
 
 def test_shipped_campaigns_load_and_size():
     smoke = spec.shipped_campaign("campaign_smoke")
-    assert expand.count(smoke) <= 40 and smoke.set["simulation.duration"] <= 2.0
+    assert expand.count(smoke) <= 40 and smoke.set["simulation.duration"] <= 3.0
+    onset, end = smoke.axes["fault_onset"].grid()[0], smoke.set["simulation.duration"]
+    assert 1.0 < onset and onset + 1.0 < end       # samples in the pre [1 s, onset) and post [onset + 1 s, end] windows
     paper = spec.shipped_campaign("campaign_paper")
     rows = expand.runs(paper)
     assert len(rows) >= 2000

@@ -240,3 +240,54 @@ def test_heatmap_pools_many_magnitudes_into_bins_mildest_first():
     assert [len(b) for _, b in cols] == [20] * 10                      # geometric bins over three decades
     cols, _ = heatmap._columns([float(m) for m in range(2, 32)], -1)   # saturation limits 2..31: linear, largest first
     assert cols[0][1][0] == 31.0 and cols[-1][1][-1] == 2.0 and len(cols) == 10
+
+
+def test_heatmap_is_colour_blind_safe_and_counts_the_runs_of_each_cell(tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+    rows = _seeds(4, 3, magnitude=1.0) + _seeds(2, 2, magnitude=2.0) + _seeds(3, 0, kind="stuck", magnitude=None)
+    rows += _seeds(5, 5, kind="none")
+    doc = S.summarize(rows, META)
+    seen = {}
+
+    def spy(fig, path, *args, **kwargs):
+        seen["cmaps"] = {im.get_cmap().name for ax in fig.axes for im in ax.images}
+        seen["texts"] = [[t.get_text() for t in ax.texts] for ax in fig.axes if ax.images]
+        r = fig.canvas.get_renderer()
+        seen["title"] = fig._suptitle.get_window_extent(r)
+        seen["width"] = fig.bbox.width
+    monkeypatch.setattr(Figure, "savefig", spy)
+    heatmap.plot_recovery(doc, tmp_path / "h.png", "arm", "local")
+    assert seen["cmaps"] == {"cividis"}
+    bias, plain = seen["texts"]
+    assert bias == ["75", "n=4", "100", "n=2"]                 # per cell: % recovered, then its runs
+    assert plain == ["100", "n=5", "0", "n=3"]                 # none (every joint), stuck
+    assert 0 <= seen["title"].x0 and seen["title"].x1 <= seen["width"]      # the header is not cut
+
+
+def test_the_report_says_why_a_metric_is_null():
+    why = "post window [onset + 1 s, end] empty: runs 2 s, fault at 1 s"
+    rows = [_row(seed=s, estimate_nrmse=None, estimate_nrmse_null=why) for s in range(3)]
+    rows += [_row(kind="none", seed=s, estimate_nrmse_null="no fault") for s in range(2)]
+    doc = S.summarize(_as_parquet_rows(rows), META)
+    assert doc["overall"]["null"]["estimate_nrmse"] == {why: 3} and doc["overall"]["measured"]["estimate_nrmse"] == 3
+    text = report.document(doc)
+    assert f"fault-estimate NRMSE — ({why}), recovery error 0.01 (0.01) rad." in text
+    assert "| dftc | local | bias | 3 | 100 % | 44–100 % | 100 % | 100 % | 0 | 0.02 (0.02) | — (1) |" in text
+    assert f"NRMSE null: (1) {why}." in text
+    rows[0]["estimate_nrmse"] = 0.25                           # measured in one run of three
+    doc = S.summarize(_as_parquet_rows(rows), META)
+    assert f"fault-estimate NRMSE 0.25 (0.25) (null in 2 of 3: {why})" in report.document(doc)
+
+
+def test_a_components_axis_null_in_the_other_runs_gets_its_own_figure_and_no_split(tmp_path):
+    path = "baselines.smc.gain"
+    rows = [_row(seed=s, **{path: None}) for s in range(2)]
+    rows += [_row(seed=s, controller="smc", **{path: g}) for s in range(2) for g in (10.0, 50.0)]
+    meta = {**META, "breakdown": ["base", "controller", "observer", path, *META["breakdown"][3:]]}
+    doc = S.summarize(rows, meta)
+    assert [(k["key"]["controller"], k["key"][path]) for k in doc["kinds"]] == [
+        ("dftc", None), ("smc", 10.0), ("smc", 50.0)]
+    names = [p.name for p in heatmap.figures(doc, tmp_path)]
+    assert names == ["recovery_arm_local_baselines.smc.gain-10.0.png", "recovery_arm_local_baselines.smc.gain-50.0.png",
+                     "recovery_arm_local.png"]
+    assert "(figures/recovery_arm_local.png)" in report.document(doc) and "gain None" not in report.document(doc)

@@ -64,7 +64,7 @@ def _cli(*args, **kw):
 
 @pytest.mark.parametrize("change, needle", [
     (dict(name="Bad-Name"), "a name is lower-case"),
-    (dict(kind="sensor"), "kind is one of observer, controller, fault"),
+    (dict(kind="sensor"), "kind 'sensor' is not one of observer, controller, fault"),
     (dict(step=lambda *a: 0.0), "step must be a numba @njit function"),
     (dict(params=(dftc.Param("a", 2.0, "doc", lo=0.0, hi=1.0),)), "the default 2.0 is outside its own range"),
     (dict(params=(dftc.Param("a", 0.5, "doc"), dftc.Param("a", 0.5, "doc"))), "a parameter is declared twice"),
@@ -112,7 +112,7 @@ def test_the_builtins_keep_their_codes_and_a_name_is_taken_once(plugins):
     st = registry.get("controller", "super_twisting")
     with pytest.raises(DeclarationError, match="registered already"):
         registry.register(dftc.Component(name="super_twisting", kind="controller", step=st.step, doc="x"))
-    with pytest.raises(DeclarationError, match="registered already"):
+    with pytest.raises(DeclarationError, match="'pid' is a built-in controller's name; pick another"):
         registry.register(dftc.Component(name="pid", kind="controller", step=st.step, doc="x"), replace=True)
     with pytest.raises(DeclarationError, match="not a registered user component"):
         registry.unregister("controller", "pid")
@@ -265,11 +265,15 @@ def test_the_command_line_runs_validates_and_compares_user_components(tmp_path):
     assert m["completed"] and m["joints"][0]["tracking_rmse_post"] < 1e-3 and "detection" in m
     bad = _file(tmp_path, "bad", "super_twisting", "local", "[components.super_twisting]\nalpha = 1e9\n")
     r = _cli("validate", str(bad))
-    assert r.returncode == 2 and r.stderr.count("\n") == 1
-    assert "components.super_twisting.alpha: must be <= 1e+06, got 1e+09" in r.stderr
+    lines = r.stderr.splitlines()
+    assert r.returncode == 2 and lines[:3] == [f"plugin {PLUGINS[0]}: registered controller super_twisting",
+                                               f"plugin {PLUGINS[1]}: registered observer disturbance_observer",
+                                               f"plugin {PLUGINS[2]}: registered fault dead_zone"]
+    assert lines[3:] == ["dftc: error: components.super_twisting.alpha: must be <= 1e+06, got 1e+09"]
     r = subprocess.run([sys.executable, "-m", "dftc", "validate", str(good)], capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr == ("dftc: error: observer.level: must be one of 'local', 'torque_sensor', "
-                                              "'oracle', 'momentum', 'truth', 'model_based', got 'disturbance_observer'\n")
+                                              "'oracle', 'momentum', 'truth', 'model_based', got 'disturbance_observer' "
+                                              "(a component of a plugin? pass --plugin FILE)\n")
     r = subprocess.run([sys.executable, "-m", "dftc", "--plugin", str(tmp_path / "none.py"), "validate", str(good)],
                        capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.startswith("dftc: error: --plugin: no such file")
@@ -284,6 +288,9 @@ def test_the_command_line_runs_validates_and_compares_user_components(tmp_path):
     mine = [r for r in rows if r["controller"] == "super_twisting" and r["observer"] == "local" and r["joint"] == "1"]
     assert len(mine) == 1 and mine[0]["decentralized"] == "true" and mine[0]["completed"] == "true"
     assert float(mine[0]["tracking_rmse_post"]) < 1e-3
+    figure = json.loads((tmp_path / "cmp" / "comparison.json").read_text())["figure"]      # comparison.png's curves
+    assert figure == {"observer": "torque_sensor", "curves": ["dftc (practical)", "dftc_nocomp (practical)", "pid",
+                                                             "computed_torque", "smc", "super_twisting"]}
 
 
 def test_the_schema_and_the_component_list_carry_the_user_components():
@@ -338,7 +345,7 @@ def test_a_broken_plugin_is_one_line_and_exit_2(tmp_path):
     dup.write_text("import dftc\nfrom dftc.components import registry\n"
                    "COMPONENTS = [dftc.Component(name='pid', kind='controller', doc='x', "
                    "step=registry.get('controller', 'smc').step)]\n")
-    for plugin, needle in ((bad, "RuntimeError: no motor table"), (dup, "controller 'pid' is registered already"),
+    for plugin, needle in ((bad, "RuntimeError: no motor table"), (dup, "controller 'pid' is a built-in controller's name"),
                            ("no_such_module_here", "cannot import no_such_module_here")):
         r = subprocess.run([sys.executable, "-m", "dftc", "--plugin", str(plugin), "components"], capture_output=True,
                            text=True)

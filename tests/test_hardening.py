@@ -280,7 +280,8 @@ def test_the_engine_cache_is_keyed_by_the_engine_sources_only():
     assert {"engine/loop.py", "components/dsmo.py", "components/dual_loop.py", "components/faults.py", "robot/chain.py", "engine/layout.py"} <= engine
     assert not engine & {"cli.py", "io/scenario.py", "io/schema.py", "analysis/metrics.py", "figures/plots.py", "engine/sim.py", "studies/compare.py"}
     python_only = {"robot/config_b.py",        # builds a Chain in Python; no compiled code reads it
-                   "components/declare.py"}    # the declarations' classes; compiled code reads their values only
+                   "components/declare.py",    # the declarations' classes; compiled code reads their values only
+                   "components/checks.py"}     # what registering reads in a step's bytecode; nothing compiled reads it
     for rel in engine:
         tree = ast.parse((root / rel).read_text())
         for node in ast.walk(tree):

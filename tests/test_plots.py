@@ -117,6 +117,53 @@ def test_bin_label_from_data():
     assert plots._bin_label(make_trace(n_samples=200_000)) == "5 ms"
     # 20,000 samples into <= 4000 bins: 5 per bin, rounded up to 6
     assert plots._bin_label(make_trace(n_samples=20_000)) == "600 \u00b5s"
+    # a 1 kHz record whose sample spacing rounds to just under 1 ms: "1 ms", not "1e+03 µs"
+    just_under = 0.0009999999999998899
+    assert just_under < 1e-3 and plots._fmt_duration(just_under) == "1 ms"
+    assert plots._fmt_duration(0.0005) == "500 \u00b5s" and plots._fmt_duration(2.0) == "2 s"
+
+
+def test_a_record_of_one_sample_per_bin_draws_lines_without_a_band(tmp_path, monkeypatch):
+    """2 s at 1 kHz: 2000 samples, each its own bin: no band equal to its line, and no bin duration."""
+    from matplotlib.collections import PolyCollection
+    from matplotlib.figure import Figure
+    legends = []
+    save = Figure.savefig
+
+    def spy(fig, path, *args, **kwargs):
+        legends.append(([t.get_text() for t in fig.legends[0].get_texts()],
+                        sum(isinstance(c, PolyCollection) for ax in fig.axes for c in ax.collections)))
+        save(fig, path, *args, **kwargs)
+    monkeypatch.setattr(Figure, "savefig", spy)
+    plot_run(make_trace(n_samples=2000, dt=1e-3), tmp_path)
+    (fault, bands_f), _, (errors, bands_e) = legends
+    assert fault == ["actual fault", "estimate (every sample)", "fault onset"] and bands_f == 0
+    assert errors == ["error (every sample)", "torque (every sample)", "fault onset"] and bands_e == 0
+    legends.clear()
+    plot_run(make_trace(n_samples=20_000, dt=1e-3), tmp_path)       # 6 samples a bin: band and mean
+    assert legends[0][0][:3] == ["estimate (min\u2013max per 6 ms)", "actual fault", "estimate, 6 ms mean"]
+    assert legends[0][1] == 1
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e3, 1e-3])
+def test_y_labels_stay_inside_the_figure(scale, tmp_path, monkeypatch):
+    """Wide tick labels ('-2000') once the header is laid out: every axes' labels within the canvas."""
+    from matplotlib.figure import Figure
+    boxes = []
+    save = Figure.savefig
+
+    def spy(fig, path, *args, **kwargs):
+        r = fig.canvas.get_renderer()
+        boxes.extend((ax.yaxis.label.get_window_extent(r), ax.get_tightbbox(r), fig.bbox.width) for ax in fig.axes)
+        save(fig, path, *args, **kwargs)
+    monkeypatch.setattr(Figure, "savefig", spy)
+    tr = make_trace(n_samples=2000, dt=1e-3)
+    for k in ("f_a", "f_a_hat", "u"):
+        tr.signals[k][:] *= scale
+    plot_run(tr, tmp_path)
+    assert len(boxes) == 7
+    for label, tight, width in boxes:
+        assert 0.0 <= tight.x0 and tight.x1 <= width and 0.0 <= label.x0
 
 
 # --------------------------------------------------------------------------- figures

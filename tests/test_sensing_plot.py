@@ -13,13 +13,14 @@ from dftc.figures import plots
 from dftc.io import scenario
 from dftc.engine import sim
 from dftc.io.realism import REALISTIC
-from dftc.figures.sensing_plot import WINDOW_S, WINDOW_START, default_window, plot_sensing
+from dftc.figures.sensing_plot import LEAD_S, WINDOW_S, WINDOW_START, default_window, plot_sensing
 from dftc.io.trace import SIGNALS, Trace
 
 from helpers import shortened
 
-DURATION = 1.3              # covers the default window [1, 1.2] s
-ONSET = 1.1                 # a fault inside it
+DURATION = 1.3              # covers the default window [1.05, 1.25] s of ...
+ONSET = 1.1                 # ... a fault at 1.1 s: it starts LEAD_S before the onset
+WINDOW = (ONSET - LEAD_S, ONSET - LEAD_S + WINDOW_S)
 RES = REALISTIC["sensors"]["position_resolution"]
 
 
@@ -73,11 +74,11 @@ def test_ideal_run_draws_the_window_with_sensed_equal_true(tmp_path):
     tr = run("ideal")
     fig = draw(tr, tmp_path / "ideal.png")
     assert grid(fig) == (2, 3) and len(fig.axes) == 6
-    sl = window_slice(tr, WINDOW_START, WINDOW_START + WINDOW_S)
+    sl = window_slice(tr, *WINDOW)
     for r in range(2):
         pos, vel, tor = fig.axes[3 * r: 3 * r + 3]
         for ax in (pos, vel, tor):
-            assert ax.get_xlim() == (WINDOW_START, WINDOW_START + WINDOW_S)
+            assert ax.get_xlim() == WINDOW
         for ax, name in ((pos, "q"), (vel, "dq")):
             sensed = lines(ax)["sensed"]
             assert sensed.get_drawstyle() == "steps-post"            # every control sample is recorded
@@ -89,7 +90,7 @@ def test_ideal_run_draws_the_window_with_sensed_equal_true(tmp_path):
         assert set(lines(tor)) == {"command $u$", "healthy actuator's torque $u_{actuator}$"}
         np.testing.assert_array_equal(lines(tor)["command $u$"].get_ydata(), tr.u[sl, r])
     assert len([ln for ln in fig.axes[0].lines if ln.get_linestyle() == ":"]) == 1     # the onset at 1.1 s
-    assert "true vs sensed signals, t = 1 to 1.2 s" in header(fig) and "NOT COMPLETED" not in header(fig)
+    assert "true vs sensed signals, t = 1.05 to 1.25 s" in header(fig) and "NOT COMPLETED" not in header(fig)
 
 
 def test_realistic_run_shows_the_quantised_delayed_position(tmp_path):
@@ -100,7 +101,7 @@ def test_realistic_run_shows_the_quantised_delayed_position(tmp_path):
     assert tr.control_period == tr.record_period == 1e-3
     fig = draw(tr, tmp_path / "realistic.png")
     assert grid(fig) == (2, 3)
-    sl = window_slice(tr, WINDOW_START, WINDOW_START + WINDOW_S)
+    sl = window_slice(tr, *WINDOW)
     for r in range(2):
         pos = fig.axes[3 * r]
         q, qm = lines(pos)["true"].get_ydata(), lines(pos)["sensed"].get_ydata()
@@ -198,7 +199,15 @@ def test_rows_joints_and_window_arguments(tmp_path):
 
 
 def test_default_window():
-    assert default_window(synthetic(n_samples=2000)) == (WINDOW_START, WINDOW_START + WINDOW_S)
+    assert default_window(synthetic(n_samples=2000)) == (WINDOW_START, WINDOW_START + WINDOW_S)   # no fault
+    faulty = synthetic(n_samples=3000)
+    faulty.fault_joints, faulty.fault_onsets = [2, 1], [2.5, 1.5]
+    assert default_window(faulty) == pytest.approx((1.45, 1.65))       # around the first onset, 1.5 s
+    faulty.fault_onsets = [2.95, 2.96]                                  # near the end: moved inside the samples
+    t0, t1 = default_window(faulty)
+    assert t0 < 2.95 < t1 == 2.999 and t1 - t0 == pytest.approx(WINDOW_S)
+    faulty.fault_onsets = [0.01, 2.0]
+    assert default_window(faulty) == pytest.approx((0.0, WINDOW_S))
     short = synthetic(n_samples=500)                       # 0.5 s: its last 0.2 s
     assert default_window(short) == pytest.approx((0.499 - WINDOW_S, 0.499))
     tiny = synthetic(n_samples=50)                         # 0.05 s: all of it
@@ -217,3 +226,19 @@ def test_traces_without_samples_plot(tmp_path):
     bare = Trace(scenario="bare", dt=1e-4, control_period=1e-4, record_period=1e-4, duration=1.0,
                  fault_joints=[], fault_onsets=[], t=np.empty(0), signals={}, completed=False)
     assert grid(draw(bare, tmp_path / "bare.png")) == (1, 3)
+
+
+def test_the_window_holds_the_onset_and_no_label_runs_into_another_plot(tmp_path):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    tr = sim.simulate(shortened(scenario.shipped("realistic_config_a"), 2.0, onset=1.0))
+    fig = draw(tr, tmp_path / "around.png")
+    t0, t1 = fig.axes[0].get_xlim()
+    assert (t0, t1) == pytest.approx((1.0 - LEAD_S, 1.0 - LEAD_S + WINDOW_S))
+    r = FigureCanvasAgg(fig).get_renderer()
+    tight = [ax.get_tightbbox(r) for ax in fig.axes]
+    plot = [ax.get_window_extent(r) for ax in fig.axes]
+    for i, b in enumerate(tight):
+        assert 0.0 <= b.x0 and b.x1 <= fig.bbox.width
+        for k, p in enumerate(plot):            # no tick or y label over a neighbour's plot area
+            if k != i:
+                assert not (b.x0 < p.x1 - 1 and p.x0 + 1 < b.x1 and b.y0 < p.y1 - 1 and p.y0 + 1 < b.y1), (i, k)

@@ -22,7 +22,7 @@ from dftc.engine.watch import Watch, breakpoints, new_tally, twin_watch
 from dftc.io.scenario import shipped
 from dftc.io.trace import Trace
 from dftc.studies.compare import explained_share, post_pre_ratios, transient
-from dftc.studies.outputs import detection
+from dftc.studies.outputs import detection, json_safe, thinned, write_run
 from dftc.studies.reproduce import fault_free_runs
 
 RTOL = 1e-9
@@ -243,3 +243,26 @@ def test_campaign_rows_do_not_depend_on_record_every(tmp_path):
     assert any(r["detected"] for r in faulty) and all(r["recovery_error"] > 0.0 for r in rows[1]["runs"])
     assert rows[1]["runs"][0]["monitored_s"] == pytest.approx(1.5, rel=1e-12)
     assert _same(rows[1], rows[10]) > 6 * 30 + 12 * 60
+
+
+def test_thinned_is_what_a_run_recording_every_tenth_sample_writes(realistic, tmp_path):
+    """studies/outputs.py thinned(): the record_every 1 run, thinned to every 10th sample, is the
+    record_every 10 run (samples and tallies), and write_run keeps it with the same metrics."""
+    (tr1, m1, twins), (tr10, m10, _) = realistic[1], realistic[10]
+    thin = thinned(tr1, 10)
+    assert thin.record_period == tr10.record_period and np.array_equal(thin.t, tr10.t)
+    for k in tr10.signals:
+        assert np.array_equal(thin.signals[k], tr10.signals[k], equal_nan=True), k
+    assert thin.tally.keys() == tr10.tally.keys()
+    for k in tr10.tally:
+        assert np.array_equal(thin.tally[k], tr10.tally[k], equal_nan=True), k
+    assert tr1.tally["run"][T.EVERY] == 1            # the run itself is left as it was
+    sc = shipped("realistic_config_a")
+    m = write_run(tr1, tmp_path, figures=False, fault_free=twins, fdi_settings=sc.fdi, record_every=10)
+    back = Trace.load(tmp_path / tr1.scenario / "trace.npz")
+    assert back.t.size == 800 and _same(m1["joints"], m["joints"]) > 20
+    assert m["detection"] == m1["detection"]
+    assert json_safe(run_metrics(back))["joints"] == m["joints"]
+    assert back.scenario_toml == tr1.ran.to_toml() and "realistic" in back.scenario_toml   # for dftc.detect
+    with pytest.raises(ValueError, match="tally_all"):
+        thinned(tr10, 10)

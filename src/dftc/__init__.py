@@ -5,16 +5,21 @@ decentralized sliding-mode observer (DSMO) estimates the actuator fault and a
 dual closed-loop integral sliding-mode controller compensates it.
 
 Data flow: scenario (TOML) -> build -> compiled engine -> Trace -> metrics -> figures/report.
-The common path: ``load``, ``simulate``, ``simulate_many``, ``metrics``, ``plot``, ``compare``
-(dftc/api.py); one's own controller, observer or fault: ``Component``, ``Param``, ``register``
+The common path: ``load``, ``loads``, ``simulate``, ``simulate_many``, ``metrics``, ``detect``, ``plot``,
+``compare`` (dftc/api.py); one's own controller, observer or fault: ``Component``, ``Param``, ``register``
 (docs/EXTENDING.md).
 """
-from ._cache import CACHE_DIR  # noqa: F401  (must run before numba compiles anything)
+import os as _os
+
+if _os.environ.get("DFTC_DEBUG", "") not in ("", "0"):     # run uncompiled: numba reads it when imported
+    _os.environ["NUMBA_DISABLE_JIT"] = "1"
+from ._cache import CACHE_DIR  # noqa: F401,E402  (must run before numba compiles anything)
 
 __version__ = "0.1.0"
-__all__ = ["load", "simulate", "simulate_many", "metrics", "plot", "compare", "Component", "Param", "register",
-           "load_plugin", "Scenario", "ScenarioError", "Trace"]
-_WHERE = {"load": "dftc.api", "simulate": "dftc.api", "simulate_many": "dftc.api", "metrics": "dftc.api",
+__all__ = ["load", "loads", "simulate", "simulate_many", "metrics", "detect", "plot", "compare", "Component",
+           "Param", "register", "load_plugin", "Scenario", "ScenarioError", "Trace"]
+_WHERE = {"load": "dftc.api", "loads": "dftc.api", "detect": "dftc.api", "simulate": "dftc.api",
+          "simulate_many": "dftc.api", "metrics": "dftc.api",
           "plot": "dftc.api", "compare": "dftc.api", "Component": "dftc.components.declare",
           "Param": "dftc.components.declare", "register": "dftc.components.registry",
           "load_plugin": "dftc.components.registry", "Scenario": "dftc.io.scenario",

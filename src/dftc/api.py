@@ -1,4 +1,4 @@
-"""The common path in a few calls: load a scenario, change it, simulate, measure, plot, compare.
+"""The common path in a few calls: load a scenario, change it, simulate, measure, detect, plot, compare.
 
 >>> import dftc
 >>> sc = dftc.load("paper_config_a").replace("simulation.duration", 8.0)   # doctest: +SKIP
@@ -38,6 +38,18 @@ def load(source: str | Path | dict) -> Scenario:
     return scenario.resolve(str(source))
 
 
+def loads(text: str) -> Scenario:
+    """A validated scenario from TOML text, such as ``Scenario.to_toml()`` writes: ``loads(sc.to_toml()) == sc``.
+
+    Raises
+    ------
+    ScenarioError
+        On text that is not TOML or on the first field that is not valid, in one line naming it.
+    """
+    from dftc.io.scenario import loads as read
+    return read(text)
+
+
 def simulate(scenario: Scenario | str | Path | dict):
     """Run one scenario to its end, or to divergence; returns its Trace.
 
@@ -49,10 +61,12 @@ def simulate(scenario: Scenario | str | Path | dict):
     -------
     Trace
         The recorded signals (``trace.signals``, ``trace.t``), ``trace.completed`` and, for a
-        run that stopped early, ``trace.message`` (when, on which joint, in what state).
+        run that stopped early, ``trace.message`` (when, on which joint, in what state); it
+        carries its scenario (``trace.ran``, saved in trace.npz) for ``detect``.
     """
     from dftc.engine.sim import simulate as run
-    return run(scenario if isinstance(scenario, Scenario) else load(scenario))
+    sc = scenario if isinstance(scenario, Scenario) else load(scenario)
+    return run(sc)
 
 
 def simulate_many(scenarios, threads: int | None = None) -> list:
@@ -71,15 +85,48 @@ def simulate_many(scenarios, threads: int | None = None) -> list:
         Each bit-identical to ``simulate`` of its scenario.
     """
     from dftc.engine.batch import simulate_many as run
-    return run(list(scenarios), threads)
+    scenarios = list(scenarios)
+    return run(scenarios, threads)
 
 
-def metrics(trace) -> dict:
-    """The per-run and per-joint metrics of a Trace (what ``metrics.json`` holds, without detection).
+def detect(trace, scenario: Scenario | None = None) -> dict:
+    """The fault detection of a run, exactly as ``dftc run`` writes it into metrics.json (``detection``).
+
+    It simulates the scenario's ``fdi.calibration_runs`` fault-free runs (each with its own noise),
+    sets each joint's threshold from them and judges the run's residuals against them
+    (analysis/fdi.py). A run that skipped samples (``simulation.record_every`` > 1) is simulated
+    again, handed the thresholds, so that its alarms are those of every control sample.
 
     Parameters
     ----------
     trace : Trace
+        From ``simulate`` (it carries its scenario) or ``Trace.load`` of a trace.npz that ``dftc run``
+        wrote.
+    scenario : Scenario, optional
+        The scenario the trace ran, for a trace that does not carry it.
+
+    Returns
+    -------
+    dict
+        ``joints`` (per joint: ``threshold``, ``first_alarm``, ``detection_delay``), ``isolated_joint``,
+        ``false_alarms``, ``thresholds``, ``calibration_runs``, ``settings``; or ``skipped`` (why there
+        is none: no fault, a calibration run that diverged or is too short) with ``settings``.
+    """
+    from dftc.studies.results import detect as run, scenario_of
+    return run(trace, scenario_of(trace, scenario))
+
+
+def metrics(trace, detection: bool = False, scenario: Scenario | None = None) -> dict:
+    """The per-run and per-joint metrics of a Trace (what ``metrics.json`` holds).
+
+    Parameters
+    ----------
+    trace : Trace
+    detection : bool, optional
+        Also ``detection``, as ``detect(trace)`` (it runs the calibration runs); ``dftc run`` writes
+        it for a scenario with faults.
+    scenario : Scenario, optional
+        With ``detection``: the scenario the trace ran, for a trace that does not carry it.
 
     Returns
     -------
@@ -88,7 +135,10 @@ def metrics(trace) -> dict:
         fault, fault-estimate RMSE and NRMSE, torque, settling time, ...) and the run's totals.
     """
     from dftc.analysis.metrics import run_metrics
-    return run_metrics(trace)
+    m = run_metrics(trace)
+    if detection:
+        m["detection"] = detect(trace, scenario)
+    return m
 
 
 def plot(trace, out_dir: str | Path) -> list[Path]:

@@ -1,15 +1,19 @@
-"""The command line: ``dftc run``, ``dftc reproduce``, ``dftc configurations``, ``dftc compare``,
+"""The command line: ``dftc run``, ``dftc export``, ``dftc reproduce``, ``dftc configurations``, ``dftc compare``,
 ``dftc evaluate``, ``dftc robustness``, ``dftc campaign`` (and ``dftc campaign replay``), ``dftc tune`` (and
 ``dftc tune replay``), ``dftc validate``,
 ``dftc schema``, ``dftc components``.
 
 ``dftc --plugin MODULE_OR_FILE ...`` (repeatable) imports the user's plugin before the command runs,
-so that its components can be named in scenarios (docs/EXTENDING.md); so does DFTC_PLUGINS.
+so that its components can be named in scenarios (docs/EXTENDING.md); so does DFTC_PLUGINS. Each
+plugin loaded says on stderr what it registered; one that registers nothing is refused.
+``dftc --debug ...`` (or DFTC_DEBUG=1) runs the loop uncompiled, ``--verbose`` adds tracebacks.
 
 Bad input ends with one line on stderr that names the field and what is
 allowed, and exit code 2, before anything is simulated (the output folders are
-created and checked first). A run that diverges keeps what it computed, says
-where it stopped, and exits with code 1.
+created and checked first); so does a component declaration that is refused (its file and line
+first). A run that diverges keeps what it computed, says where it stopped, and exits with code 1.
+A user component whose step does not compile (or, under --debug, raises) ends with one line that
+names its file and line, and exit code 3.
 """
 from __future__ import annotations
 
@@ -17,6 +21,7 @@ import sys
 from pathlib import Path
 
 from dftc.cli_parser import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED, _parser, _replay_parser  # noqa: F401
+from dftc.cli_errors import component_failure, leading, load_plugins, rerun_uncompiled
 from dftc.cli_tune import tune_command, tune_replay, tuning_command
 from dftc.io.textio import one_line
 
@@ -79,7 +84,7 @@ def _load(ref: str):
 def _run(args) -> int:
     from dftc.cli_run import run_scenarios
     return run_scenarios([_load(ref) for ref in args.scenario], args.out, args.threads,
-                         figures=not args.no_figures, detection=not args.no_detection)
+                         figures=not args.no_figures, detection=not args.no_detection, table=not args.quiet)
 
 
 def _compare(args) -> int:
@@ -110,25 +115,6 @@ def _outputs(args) -> None:
             prepare_output(args.docs, option="--docs")
 
 
-def _plugins(argv: list[str]) -> list[str]:
-    """Strip the leading ``--plugin X`` options (before the command) and load them."""
-    from dftc.components import registry
-    refs = []
-    while argv[:1] == ["--plugin"] or (argv and argv[0].startswith("--plugin=")):
-        if argv[0] == "--plugin":
-            if len(argv) < 2:
-                raise registry.DeclarationError("--plugin: expected a module name or a .py file")
-            refs.append(argv[1])
-            argv = argv[2:]
-        else:
-            refs.append(argv[0].split("=", 1)[1])
-            argv = argv[1:]
-    registry.load_environment()
-    for ref in refs:
-        registry.load_plugin(ref)
-    return argv
-
-
 def _components() -> str:
     from dftc.components import registry
     from dftc.io.schema import LEVEL_ALIASES
@@ -151,13 +137,32 @@ def _components() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
+    in_process = argv is not None
+    given = sys.argv[1:] if argv is None else list(argv)
     from dftc.components.declare import DeclarationError
     try:
-        argv = _plugins(argv)
+        opts, argv = leading(given)
     except DeclarationError as exc:
         print(f"dftc: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if opts.debug:
+        code = rerun_uncompiled(given, in_process)
+        if code is not None:
+            return code
+    try:
+        load_plugins(opts.plugins)
+        return _command(argv)
+    except DeclarationError as exc:
+        print(f"dftc: error: {one_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as exc:              # a user component's: one line; any other propagates
+        code = component_failure(exc, opts)
+        if code is None:
+            raise
+        return code
+
+
+def _command(argv: list[str]) -> int:
     replaying = argv[:2] == ["campaign", "replay"]
     tune_replaying = argv[:2] == ["tune", "replay"]
     args = None if replaying or tune_replaying else _parser().parse_args(argv)
@@ -200,10 +205,16 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "validate":
             sc = _load(args.scenario)
+            from dftc.engine.probe import check_registered
+            check_registered()          # the plugins' steps compile, each alone (about a second each)
             print(f"{sc.name}: valid ({sc.n_joints} joints, {len(sc.faults)} faults)")
             return 0
         if args.command == "run":
             return _run(args)
+        if args.command == "export":
+            from dftc.studies.export import export
+            print(f"{args.format}: {export(args.run_dir, args.format, args.out)}")
+            return 0
         if args.command == "configurations":
             from dftc.studies.configurations import run_configurations
             rows = run_configurations(args.out, args.docs)
@@ -223,8 +234,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"rows: {Path(args.out) / 'robustness.json'}")
             return 0
         if args.command == "reproduce":
-            from dftc.studies.reproduce import reproduce
-            res = reproduce(args.out, check_step=not args.no_step_check, docs_dir=args.docs)
+            from dftc.studies.reproduce import RECORD_EVERY, reproduce
+            every = RECORD_EVERY if args.record_every is None else args.record_every
+            res = reproduce(args.out, check_step=not args.no_step_check, docs_dir=args.docs, record_every=every)
             print(f"report: {Path(args.out) / 'report.md'}")
             return 0 if all(m["completed"] for m in res.metrics.values()) else EXIT_DIVERGED
     except (ScenarioError, BatchError, OutputError) as exc:

@@ -11,6 +11,7 @@ from dftc.io.textio import one_line
 EXIT_DIVERGED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
+EXIT_COMPONENT = 3        # a user component's step does not compile (or, under --debug, raised)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -26,16 +27,21 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"dftc {__version__}")
     p.add_argument("--plugin", action="append", default=[], metavar="MODULE_OR_FILE",
                    help="import a module (or a .py file) that registers components; repeatable")
+    p.add_argument("--debug", action="store_true", help="run the loop uncompiled (plain Python, as DFTC_DEBUG=1 "
+                   "does), so that an error in a component's step names its own line; slow")
+    p.add_argument("--verbose", action="store_true", help="with a component's error, its full traceback too")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     r = sub.add_parser("run", help="run one or more scenario files", description=(
-        "Run scenario TOML files. Writes DIR/<scenario name>/metrics.json, trace.npz and figures. "
-        "Several files run as one parallel batch; they must share the robot model, the networks and "
-        "the time grid (dt, duration, control_period, record_every, max_samples)."))
+        "Run scenario TOML files. Writes DIR/<scenario name>/metrics.json, trace.npz and figures, and prints "
+        "each run's per-joint table (tracking RMSE before and after the onset, estimate NRMSE, detection delay, "
+        "first alarm). Several files run as parallel batches, one per arm and time grid (the robot model, the "
+        "networks, dt, duration, control_period, record_every, max_samples), one batch after the other."))
     r.add_argument("scenario", nargs="+",
                    help="scenario file (.toml), or the name of a shipped one (" + ", ".join(SHIPPED) + ")")
     r.add_argument("--threads", type=int, default=None, help="cores for a batch (default: all)")
     r.add_argument("--out", default="out", help="output folder (default: out)")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    r.add_argument("--quiet", action="store_true", help="no per-joint table")
     r.add_argument("--no-detection", action="store_true",
                    help="skip fault detection (by default each run with faults also runs its fault-free twin, "
                         "which sets the detection thresholds; metrics.json then holds 'detection')")
@@ -45,6 +51,9 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", default="out", help="output folder (default: out)")
     rp.add_argument("--docs", default=None, help="also write REPRODUCTION.md and figures/ into this folder")
     rp.add_argument("--no-step-check", action="store_true", help="skip the dt-halving check")
+    rp.add_argument("--record-every", type=int, default=None, metavar="N",
+                    help="record every N-th control sample in trace.npz and the figures (default 10: 1 ms; "
+                         "1 keeps every sample); the metrics are those of every sample either way")
     c = sub.add_parser("configurations", help="the paper's parameters on every shipped arm (2-7 joints)",
                        description=("Run every shipped chain scenario with the paper's controller parameters "
                                     "unchanged and a fault on a middle joint; write DIR/CONFIGURATIONS.md."))
@@ -127,6 +136,14 @@ def _parser() -> argparse.ArgumentParser:
                         description="Compile the built-in components' loop for both kinds of arm (closed form, "
                                     "serial chains), so that a first run loads it instead of compiling (once).")
     pc.add_argument("--if-missing", action="store_true", help="nothing to do if these sources are compiled already")
+    ex = sub.add_parser("export", help="a run folder of dftc run as one CSV, Parquet or MATLAB file", description=(
+        "Read RUN_DIR (OUT/<scenario name>, written by dftc run: trace.npz, metrics.json) and write its samples as "
+        "one file: columns t and <signal>[<joint>] (csv, parquet, whose schema metadata 'dftc' holds the run's "
+        "metadata and metrics as JSON), or a MATLAB file with t, each signal as an N x n_joints array, metadata "
+        "and metrics (mat)."))
+    ex.add_argument("run_dir", metavar="RUN_DIR", help="a run's folder, written by dftc run")
+    ex.add_argument("--format", required=True, choices=("csv", "parquet", "mat"), help="the file's format")
+    ex.add_argument("--out", default=None, metavar="FILE", help="the file to write (default: RUN_DIR/trace.<format>)")
     v = sub.add_parser("validate", help="check a scenario file and exit", description=(
         "Parse and validate a scenario file; print its name and joint count, or the first problem."))
     v.add_argument("scenario")

@@ -19,6 +19,8 @@ from pathlib import Path
 
 # one shipped scenario per kind of compiled loop
 KINDS = ("paper_config_a", "paper_config_b")
+WHAT = {"paper_config_a": "the closed-form 2-joint arm", "paper_config_b": "serial chains"}
+HEARTBEAT = 15.0     # s between the lines that say what is still compiling
 DURATION = 0.02      # s: long enough for a sample, a recorded sample and the fault
 
 
@@ -30,6 +32,27 @@ def warm(name: str, out: Path) -> None:
     sc = sc.replace({"simulation.duration": DURATION,
                      "faults": [dict(f, onset=DURATION / 2) for f in sc.to_dict()["faults"]]})
     run_scenarios([sc], out, log=lambda line: None)
+
+
+def _wait(procs: dict, errs: dict, t0: float, log) -> list[tuple[str, str]]:
+    """Wait for every process (kind -> Popen writing its stderr into the file errs[kind]), with a line
+    as each ends and every HEARTBEAT s; (kind, stderr) of those that failed."""
+    errors, left, beat = [], dict(procs), t0
+    while left:
+        for name, p in list(left.items()):
+            if p.poll() is None:
+                continue
+            del left[name]
+            if p.returncode != 0:
+                errors.append((name, Path(errs[name]).read_text(encoding="utf-8", errors="replace")))
+            log(f"dftc: {WHAT[name]} ({name}) {'compiled' if p.returncode == 0 else 'failed'} after "
+                f"{time.perf_counter() - t0:.0f} s; {len(procs) - len(left)} of {len(procs)} done")
+        now = time.perf_counter()
+        if left and now - beat >= HEARTBEAT:
+            beat = now
+            log(f"dftc: still compiling {', '.join(WHAT[k] for k in left)} ({now - t0:.0f} s)")
+        time.sleep(0.2 if left else 0.0)
+    return errors
 
 
 class PrecompileError(RuntimeError):
@@ -57,12 +80,17 @@ def precompile(if_missing: bool = False, log=print) -> float:
                               "set DFTC_PRECOMPILED to a writable folder") from None
     env = dict(os.environ, DFTC_CACHE_DIR=str(into))
     t0 = time.perf_counter()
+    log(f"dftc: compiling the engine's built-in components for {', '.join(WHAT[k] for k in KINDS)}, "
+        f"{len(KINDS)} processes at once (a few minutes, once per installed version) ...")
     with tempfile.TemporaryDirectory() as tmp:
-        procs = [subprocess.Popen([sys.executable, "-c", f"from dftc.cli_precompile import warm; "
-                                   f"from pathlib import Path; warm({name!r}, Path({tmp!r}) / {name!r})"],
-                                  env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-                 for name in KINDS]
-        errors = [(name, p.communicate()[1]) for name, p in zip(KINDS, procs) if p.wait() != 0]
+        errs, procs = {name: Path(tmp) / f"{name}.err" for name in KINDS}, {}
+        for name in KINDS:
+            with open(errs[name], "w", encoding="utf-8") as err:
+                procs[name] = subprocess.Popen(
+                    [sys.executable, "-c", f"from dftc.cli_precompile import warm; "
+                     f"from pathlib import Path; warm({name!r}, Path({tmp!r}) / {name!r})"],
+                    env=env, stdout=subprocess.DEVNULL, stderr=err)
+        errors = _wait(procs, errs, t0, log)
     wall = time.perf_counter() - t0
     if errors:
         name, err = errors[0]

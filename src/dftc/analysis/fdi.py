@@ -50,7 +50,7 @@ def calibration_runs(run: int, count: int) -> list[int]:
 
 
 def residual(trace: Trace, filter_s: float) -> np.ndarray:
-    """|r_i(t)|, shape (N, n): trace.f_a_hat low-pass filtered with time constant ``filter_s``.
+    """``|r_i(t)|``, shape (N, n): trace.f_a_hat low-pass filtered with time constant ``filter_s``.
 
     r[0] = f_a_hat[0]; r[k] = r[k-1] + alpha_k (f_a_hat[k] - r[k-1]) with
     alpha_k = 1 - exp(-(t[k] - t[k-1]) / filter_s), the exact discretization of

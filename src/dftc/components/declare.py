@@ -18,8 +18,10 @@ for the built-ins labelled ``centre``: they read the value the centralized unit 
 """
 from __future__ import annotations
 
+import difflib
 import math
 import re
+import sys
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -42,6 +44,25 @@ def _compiled(fn) -> bool:
 
 class DeclarationError(ValueError):
     """A component declaration is inconsistent (raised when it is registered)."""
+
+
+class ComponentCompileError(RuntimeError):
+    """A user component's step does not compile (numba's typing), or under DFTC_DEBUG raised an error."""
+
+
+def _caller() -> str:
+    """``file:line`` of the code that declares a component (past the dataclass machinery)."""
+    from dftc.components.checks import shown
+    skip = (__file__, getattr(sys.modules.get("dataclasses"), "__file__", ""))
+    f = sys._getframe(1)
+    while f is not None and (f.f_code.co_filename in skip or f.f_code.co_name == "__init__"
+                             and f.f_code.co_filename.startswith("<")):
+        f = f.f_back
+    return "" if f is None else f"{shown(f.f_code.co_filename)}:{f.f_lineno}"
+
+
+def _as_tuple(v):
+    return tuple(v) if isinstance(v, (list, tuple)) else v
 
 
 @dataclass(frozen=True)
@@ -81,8 +102,18 @@ class Param:
     bound: str = ""               # a cross-field bound the scenario check applies, in words
 
     def check(self) -> None:
-        if not _NAME.fullmatch(self.name):
+        if not isinstance(self.name, str) or not _NAME.fullmatch(self.name):
             raise DeclarationError(f"parameter {self.name!r}: lower-case letters, digits and '_', at most 40")
+        for end in ("lo", "hi"):
+            v = getattr(self, end)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v)):
+                raise DeclarationError(f"parameter {self.name}: {end} is a number or None, got {v!r}")
+        if self.lo is not None and self.hi is not None and self.lo > self.hi:
+            raise DeclarationError(f"parameter {self.name}: lo {self.lo!r} is above hi {self.hi!r}")
+        if self.type == "vector" and (not isinstance(self.length, int) or isinstance(self.length, bool)
+                                      or not 1 <= self.length <= 1000):
+            raise DeclarationError(f"parameter {self.name}: a vector's length is a whole number in [1, 1000], "
+                                   f"got {self.length!r}")
         if self.type not in ("number", "boolean", "vector", "expression"):
             raise DeclarationError(f"parameter {self.name}: type is number, boolean, vector or expression")
         if not self.doc:
@@ -103,7 +134,7 @@ class Param:
     @property
     def width(self) -> int:
         """Its columns in a parameter row (an expression is compiled to a program instead)."""
-        return {"vector": self.length or 0, "expression": 0}.get(self.type, 1)
+        return {"vector": self.length if isinstance(self.length, int) else 0, "expression": 0}.get(self.type, 1)
 
     @property
     def described(self) -> str:
@@ -170,34 +201,55 @@ class Component:
     acts_on: str = "added"
     table: str | None = None
     builtin: bool = False
+    origin: str = field(default="", init=False, repr=False)     # file:line of its declaration
 
     def __post_init__(self):
-        object.__setattr__(self, "params", tuple(self.params))
-        object.__setattr__(self, "states", tuple(self.states))
-        object.__setattr__(self, "weights", tuple(self.weights))
-        object.__setattr__(self, "beside", tuple(self.beside))
-        if self.columns is None:
+        object.__setattr__(self, "origin", _caller())
+        for name in ("params", "states", "weights", "beside"):
+            object.__setattr__(self, name, _as_tuple(getattr(self, name)))
+        if not isinstance(self.params, tuple) or not all(isinstance(p, Param) for p in self.params):
+            pass                            # check() refuses it
+        elif self.columns is None:
             cols = []
             for p in self.params:
-                cols += [f"{p.name}[{i}]" for i in range(p.length)] if p.type == "vector" else [p.name] * p.width
+                cols += [f"{p.name}[{i}]" for i in range(p.width)] if p.type == "vector" else [p.name] * p.width
             object.__setattr__(self, "columns", tuple(cols))
         else:
-            object.__setattr__(self, "columns", tuple(self.columns))
+            object.__setattr__(self, "columns", _as_tuple(self.columns))
         if self.table is None:
             object.__setattr__(self, "table", f"faults.{self.name}" if self.kind == "fault" else
                                f"components.{self.name}")
 
     def check(self) -> None:
-        """Refuse an inconsistent declaration, naming what is wrong."""
+        """Refuse an inconsistent declaration in one line that starts with where it is declared."""
+        try:
+            self._check()
+        except DeclarationError as exc:
+            raise DeclarationError(f"{self.origin}: {exc}" if self.origin else str(exc)) from None
+        from dftc.components.checks import check_functions
+
+        def fail(message):            # the step's own file and line lead its messages
+            raise DeclarationError(message)
+        check_functions(self, f"{self.kind} {self.name!r}", fail)
+
+    def _check(self) -> None:
         what = f"{self.kind} {self.name!r}"
-        if not _NAME.fullmatch(self.name or ""):
+        if not isinstance(self.name, str) or not _NAME.fullmatch(self.name):
             raise DeclarationError(f"{what}: a name is lower-case letters, digits and '_', at most 40")
-        if self.kind not in KINDS:
-            raise DeclarationError(f"{what}: kind is one of {', '.join(KINDS)}")
+        if not isinstance(self.kind, str) or self.kind not in KINDS:
+            close = difflib.get_close_matches(str(self.kind), KINDS, n=1)
+            raise DeclarationError(f"component {self.name!r}: kind {self.kind!r} is not one of {', '.join(KINDS)}"
+                                   + (f" (did you mean {close[0]}?)" if close else ""))
         if not _compiled(self.step):
             raise DeclarationError(f"{what}: step must be a numba @njit function (it runs inside the compiled loop)")
         if self.update is not None and (self.kind != "observer" or not _compiled(self.update)):
             raise DeclarationError(f"{what}: only an observer has an update, a numba @njit function")
+        for name, kind in (("params", "dftc.Param declarations"), ("states", "names"), ("weights", "names"),
+                           ("beside", "observer names")):
+            v = getattr(self, name)
+            if not isinstance(v, tuple) or not all(isinstance(p, Param if name == "params" else str) for p in v):
+                got = repr(v) if len(repr(v)) <= 60 else repr(v)[:57] + "..."
+                raise DeclarationError(f"{what}: {name} is a tuple of {kind}, got {got}")
         names = [p.name for p in self.params]
         if len(set(names)) != len(names):
             raise DeclarationError(f"{what}: a parameter is declared twice")
@@ -205,6 +257,12 @@ class Component:
             p.check()
         if len(set(self.states)) != len(self.states) or not all(_NAME.fullmatch(s) for s in self.states):
             raise DeclarationError(f"{what}: states are distinct names of lower-case letters, digits and '_'")
+        if not isinstance(self.initial, dict) or not isinstance(self.records, dict):
+            raise DeclarationError(f"{what}: initial and records are dicts")
+        if self.kind != "fault" and self.acts_on != "added":
+            raise DeclarationError(f"{what}: acts_on is a fault's field (a {self.kind} computes a torque or an estimate)")
+        if self.kind != "observer" and self.needs_torque_sensor:
+            raise DeclarationError(f"{what}: needs_torque_sensor is an observer's field")
         if any(w not in NETWORKS for w in self.weights) or len(set(self.weights)) != len(self.weights):
             raise DeclarationError(f"{what}: weights are distinct networks of {', '.join(NETWORKS)}")
         if self.kind == "fault" and self.weights:

@@ -33,22 +33,38 @@ BUILTIN = (dsmo.COMPONENT, torque_sensor.COMPONENT, centralized.ORACLE, centrali
 _registry: dict[str, dict[str, Component]] = {k: {} for k in KINDS}
 _plugins: list[str] = []            # plugin modules loaded in this process, in order (campaign workers replay them)
 _loose: dict = {}                   # components registered from Python, not by a plugin
+_by_plugin: dict = {}               # what each loaded plugin registered
 _loading = False                    # a plugin is being imported
 _entry_points_loaded = False
 
 
+def _short(v) -> str:
+    text = repr(v)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _registered(c) -> bool:
+    """``c`` is a Component registered already, as itself."""
+    return isinstance(c, Component) and _registry.get(c.kind, {}).get(c.name) is c
+
+
 def _add(c: Component, replace: bool = False) -> Component:
     if not isinstance(c, Component):
-        raise DeclarationError(f"register: expected a dftc Component, got {type(c).__name__}")
+        raise DeclarationError(f"register: expected a dftc.Component, got {type(c).__name__} {_short(c)}")
     c.check()
     have = _registry[c.kind].get(c.name)
+    at = f"{c.origin}: " if c.origin else ""
     if have is not None and have is not c:
-        if have.builtin or not replace:
-            raise DeclarationError(f"{c.kind} {c.name!r} is registered already"
-                                   + ("" if have.builtin else " (register(..., replace=True) replaces it)"))
+        if have.builtin:
+            raise DeclarationError(f"{at}{c.kind} {c.name!r} is a built-in {c.kind}'s name; pick another (built-in "
+                                   f"{c.kind}s: {', '.join(n for n, o in _registry[c.kind].items() if o.builtin)})")
+        if not replace:
+            raise DeclarationError(f"{at}{c.kind} {c.name!r} is registered already (declared at {have.origin}; "
+                                   "register(..., replace=True) replaces it)")
     for b in c.beside:
         if b not in _registry["observer"]:
-            raise DeclarationError(f"observer {c.name!r}: runs beside {b!r}, which is not a registered observer")
+            raise DeclarationError(f"{at}observer {c.name!r}: runs beside {b!r}, which is not a registered observer "
+                                   f"(registered: {', '.join(_registry['observer'])})")
     _registry[c.kind][c.name] = c
     return c
 
@@ -116,7 +132,7 @@ def restore(state: tuple) -> None:
             register(c, replace=True)
 
 
-def load_plugin(ref: str) -> None:
+def load_plugin(ref: str) -> tuple[Component, ...]:
     """Import a plugin and register the components it lists.
 
     Parameters
@@ -126,23 +142,56 @@ def load_plugin(ref: str) -> None:
         registers its components when imported, or lists them in ``COMPONENTS``. Loading the
         same plugin twice does nothing.
 
+    Returns
+    -------
+    tuple of Component
+        What it registered (a plugin that registers nothing is refused).
+
     Raises
     ------
     DeclarationError
-        The file or module cannot be found, or a declaration is refused.
+        The file or module cannot be found or imported, registers nothing, or a declaration
+        is refused; nothing of the plugin stays registered then.
     """
     global _loading
     if ref in _plugins:
-        return
-    _loading = True
+        return _by_plugin[ref]
+    saved = {k: dict(v) for k, v in _registry.items()}
     try:
-        module = _import_plugin(ref)
-    finally:
-        _loading = False
-    for c in getattr(module, "COMPONENTS", ()):
-        if _registry[c.kind].get(c.name) is not c:
-            _add(c)
+        _loading = True
+        try:
+            module = _import_plugin(ref)
+        finally:
+            _loading = False
+        listed = getattr(module, "COMPONENTS", None)
+        if listed is not None:
+            _add_listed(listed, f"--plugin {ref}: COMPONENTS")
+        mine = tuple(c for k in KINDS for n, c in _registry[k].items() if saved[k].get(n) is not c
+                     or any(c is o for o in listed or ()))
+        if not mine:
+            hint = ("it defines COMPONENT but no COMPONENTS: add COMPONENTS = [COMPONENT]"
+                    if listed is None and hasattr(module, "COMPONENT") else
+                    "COMPONENTS is empty" if listed is not None else "it has no COMPONENTS list and calls no dftc.register")
+            raise DeclarationError(f"--plugin {ref}: registers no component ({hint})")
+    except BaseException:
+        for k, v in saved.items():
+            _registry[k].clear()
+            _registry[k].update(v)
+        raise
     _plugins.append(ref)
+    _by_plugin[ref] = mine
+    return mine
+
+
+def _add_listed(listed, what: str) -> None:
+    """Register a plugin's or an entry point's list of components, refusing what is no Component."""
+    if not isinstance(listed, (list, tuple)):
+        raise DeclarationError(f"{what} is a list of dftc.Component, got {type(listed).__name__} {_short(listed)}")
+    for i, c in enumerate(listed):
+        if not isinstance(c, Component):
+            raise DeclarationError(f"{what}[{i}] is {type(c).__name__} {_short(c)}, not a dftc.Component")
+        if not _registered(c):
+            _add(c)
 
 
 def _import_plugin(ref: str):
@@ -162,9 +211,10 @@ def _import_plugin(ref: str):
             except DeclarationError:
                 del sys.modules[name]
                 raise
-            except Exception as e:            # the plugin's own error, in one line
+            except Exception as e:            # the plugin's own error, in one line, at its line
                 del sys.modules[name]
-                raise DeclarationError(f"--plugin {ref}: {type(e).__name__}: {e}") from None
+                raise DeclarationError(f"--plugin {_failed_at(e, str(path), ref)}: {type(e).__name__}: "
+                                       f"{getattr(e, 'msg', None) if isinstance(e, SyntaxError) else e}") from None
     else:
         try:
             module = importlib.import_module(ref)
@@ -173,6 +223,17 @@ def _import_plugin(ref: str):
         except Exception as e:
             raise DeclarationError(f"--plugin: cannot import {ref}: {type(e).__name__}: {e}") from None
     return module
+
+
+def _failed_at(e: Exception, path: str, ref: str) -> str:
+    """``ref:line`` of the plugin's line that raised ``e`` (its last frame in the file), or ``ref``."""
+    line = e.lineno if isinstance(e, SyntaxError) and e.filename == path else None
+    tb = e.__traceback__
+    while tb is not None:
+        if tb.tb_frame.f_code.co_filename == path:
+            line = tb.tb_lineno
+        tb = tb.tb_next
+    return ref if line is None else f"{ref}:{line}"
 
 
 def plugins() -> tuple[str, ...]:
@@ -189,9 +250,7 @@ def load_environment() -> None:
         obj = ep.load()
         items = obj if isinstance(obj, (list, tuple)) else getattr(obj, "COMPONENTS", [obj]) \
             if inspect.ismodule(obj) else [obj]
-        for c in items:
-            if _registry[c.kind].get(c.name) is not c:
-                _add(c)
+        _add_listed(items, f"entry point {ep.name} ({ep.value})")
     for ref in filter(None, os.environ.get("DFTC_PLUGINS", "").split(os.pathsep)):
         load_plugin(ref)
 
@@ -220,11 +279,12 @@ def code(kind: str, name: str) -> int:
 
 
 def _source_of(fn) -> bytes:
-    f = inspect.getsourcefile(fn.py_func) or ""
+    fn = getattr(fn, "py_func", fn)
+    f = inspect.getsourcefile(fn) or ""
     try:
         return Path(f).read_bytes()
     except OSError:
-        return fn.py_func.__code__.co_code
+        return fn.__code__.co_code
 
 
 def key() -> str:

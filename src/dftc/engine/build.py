@@ -177,7 +177,7 @@ def make_trace(b: Built, every: int, rec_t, rec, got: int, steps: int, status: i
                  record_period=sim["control_period"] * every, duration=sim["duration"],
                  fault_joints=[f["joint"] for f in sc.faults], fault_onsets=[f["onset"] for f in sc.faults],
                  t=rec_t[:got], signals=signals, completed=status == OK, message=message,
-                 wall_time_s=wall, steps=int(steps), tally=None if tally is None else tally._asdict())
+                 wall_time_s=wall, steps=int(steps), tally=None if tally is None else tally._asdict(), ran=sc)
 
 
 def stop_message(b: Built, rec_t, rec, got: int, steps: int, status: int, j: int) -> str:

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from numba.core import errors
 
 from dftc.components import registry
+from dftc.engine.probe import allocates as _allocates
 from dftc.engine.layout import Layout
 
 _SIG = "(p, x, s, m, b, kf, kg, kpo, kpc, Ts)"
@@ -121,35 +121,6 @@ def recompile(dispatcher, replace: dict, tag: str | None, **override):
     return njit(**options)(f)
 
 
-def _allocates(component) -> bool:
-    """True if a (user) observer's or controller's step cannot be compiled without numba's
-    reference counting (it allocates arrays, say): the loop is then compiled with it. Probed by
-    compiling the step alone on arguments of the loop's types; the built-ins allocate nothing."""
-    if component.builtin or component.kind == "fault":
-        return False
-    from numba import typeof
-    from dftc.components.signals import Bases, JointSignals
-    row = np.zeros(2)
-    base = (typeof(row),) * 3 + (typeof(JointSignals(*[0.0] * len(JointSignals._fields))), typeof(row),
-                                 typeof(Bases(*[row] * len(Bases._fields))))
-    step, update = component.step, component.update
-
-    def probe_step(p, x, w, s, m, b, Ts):
-        return step(p, x, w, s, m, b, Ts)
-
-    def probe_update(p, x, w, s, m, b, u, Ts):
-        update(p, x, w, s, m, b, u, Ts)
-    probes = [(probe_step, base + (typeof(0.0),))]
-    if update is not None:
-        probes.append((probe_update, base + (typeof(0.0), typeof(0.0))))
-    for probe, sig in probes:
-        try:
-            njit(_nrt=False)(probe).compile(sig)
-        except errors.NumbaError:
-            return True
-    return False
-
-
 _made: dict[str, Loops] = {}
 
 
@@ -175,8 +146,9 @@ def loops() -> Loops:
     truth = recompile(loop.true_fault_torques, {"add_fault_torques": add}, key)
     step = recompile(joint.joint_step, {"observe": d["observe"], "observe_update": d["observe_update"],
                                           "control": d["control"]}, key)
-    # without numba's reference counting (about twice as fast) unless a component step needs it
-    counted = any(_allocates(c) for c in modular)
+    # without numba's reference counting (about twice as fast) unless a component step needs it; every
+    # user step is typed alone first, so that one that does not compile is refused in seconds
+    counted = any([_allocates(c) for c in modular + registry.components("fault")])
     packed = recompile(joint.joint_step_packed, {"joint_step": step}, key, _nrt=counted)
     run = recompile(loop.run_loop, {"joint_step": step, "_derivative": deriv, "sensed_torques": sensed,
                                     "true_fault_torques": truth}, key, _nrt=counted)

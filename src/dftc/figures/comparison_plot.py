@@ -32,14 +32,13 @@ def reduce_curve(t, e, u, completed: bool) -> dict:
     """What the figure keeps of one controller's joint: envelope() of e and u (MAX_POINTS bins),
     the peak |e| and the bin duration; drops samples beyond DISPLAY_LIMIT."""
     t = np.asarray(t, dtype=float)
-    out = {"completed": bool(completed), "bin_s": _bin_seconds(t)}
+    out = {"completed": bool(completed), "bin_s": _bin_seconds(t), "per_sample": t.size <= MAX_POINTS}
     for name, x in (("e", e), ("u", u)):
         x = np.asarray(x, dtype=float)
         x = np.where(np.abs(np.nan_to_num(x, nan=np.inf)) <= DISPLAY_LIMIT, x, np.nan)
         out[name] = envelope(t, x, MAX_POINTS)
-        if name == "e":
-            finite = np.abs(x[np.isfinite(x)])
-            out["e_peak"] = float(finite.max()) if finite.size else None
+        finite = np.abs(x[np.isfinite(x)])
+        out[f"{name}_peak"] = float(finite.max()) if finite.size else None
     return out
 
 
@@ -54,12 +53,24 @@ def _bin_seconds(t: np.ndarray) -> float | None:
 def _bin_label(s: float | None) -> str:
     if not s:
         return ""
+    s = float(f"{s:.6g}")
     return f"{s * 1e3:.3g} ms" if s >= 1e-3 else f"{s * 1e6:.3g} \u00b5s"
 
 
-def _draw(ax, t_c, lo, hi, mean, color, label=None) -> None:
-    ax.fill_between(t_c, lo, hi, color=color, alpha=0.18, linewidth=0)
+def _draw(ax, t_c, lo, hi, mean, color, label=None, band: bool = True) -> None:
+    if band:            # a bin of one sample has min = max = mean: no band
+        ax.fill_between(t_c, lo, hi, color=color, alpha=0.18, linewidth=0)
     ax.plot(t_c, mean, color=color, linewidth=1.2, label=label)
+
+
+def _symlog(ax, peaks: list, unit: str) -> str:
+    """A symmetric log scale where the controllers' peaks are more than SYMLOG_SPREAD apart (all of them
+    visible); the title's note, or ''."""
+    if not peaks or max(peaks) <= SYMLOG_SPREAD * min(peaks):
+        return ""
+    lin = 10.0 ** np.floor(np.log10(min(peaks)))
+    ax.set_yscale("symlog", linthresh=lin, linscale=1.0)
+    return f" (symlog, linear within \u00b1{lin:.0e} {unit})"
 
 
 def plot_comparison(curves: list[tuple[str, dict]], scenario: str, onsets: dict[int, float],
@@ -71,25 +82,24 @@ def plot_comparison(curves: list[tuple[str, dict]], scenario: str, onsets: dict[
     rows = max(1, len(joints))
     fig, axes = plt.subplots(rows, 2, figsize=(WIDTH_IN, HEADER_IN + ROW_IN * rows), dpi=DPI, squeeze=False)
     try:
-        bin_label = ""
+        bin_label, per_sample, drawn = "", True, 0
         for r, joint in enumerate(joints):
             ax_e, ax_u = axes[r]
-            peaks = []
+            peaks, u_peaks = [], []
             for k, (label, by_joint) in enumerate(curves):
                 c = by_joint.get(joint)
                 if c is None or c["e"][0].size == 0:
                     continue
                 bin_label = bin_label or _bin_label(c["bin_s"])
+                per_sample, drawn = per_sample and c.get("per_sample", False), drawn + 1   # the note: every curve's
                 name = label if c["completed"] else f"{label} (diverged)"
-                _draw(ax_e, *c["e"], f"C{k}", label=name if r == 0 else None)
-                _draw(ax_u, *c["u"], f"C{k}")
+                _draw(ax_e, *c["e"], f"C{k}", label=name if r == 0 else None, band=not c.get("per_sample"))
+                _draw(ax_u, *c["u"], f"C{k}", band=not c.get("per_sample"))
                 if c["e_peak"]:
                     peaks.append(c["e_peak"])
-            scale = ""
-            if peaks and max(peaks) > SYMLOG_SPREAD * min(peaks):   # errors of very different sizes: all visible
-                lin = 10.0 ** np.floor(np.log10(min(peaks)))
-                ax_e.set_yscale("symlog", linthresh=lin, linscale=1.0)
-                scale = f" (symlog, linear within \u00b1{lin:.0e} rad)"
+                if c.get("u_peak"):
+                    u_peaks.append(c["u_peak"])
+            scale, u_scale = _symlog(ax_e, peaks, "rad"), _symlog(ax_u, u_peaks, "N m")
             for ax in (ax_e, ax_u):
                 ax.axvline(onsets[joint], label="fault onset" if ax is ax_e and r == 0 else None, **_ONSET_STYLE)
                 ax.grid(True, alpha=0.3)
@@ -97,10 +107,12 @@ def plot_comparison(curves: list[tuple[str, dict]], scenario: str, onsets: dict[
             ax_e.set_ylabel(f"$q_{{d,{joint}}} - q_{{{joint}}}$ [rad]")
             ax_e.set_title(f"joint {joint}: tracking error{scale}", fontsize=10)
             ax_u.set_ylabel(f"$u_{{{joint}}}$ [N m]")
-            ax_u.set_title(f"joint {joint}: control torque", fontsize=10)
+            ax_u.set_title(f"joint {joint}: control torque{u_scale}", fontsize=10)
         height = HEADER_IN + ROW_IN * rows
         fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - HEADER_IN / height), pad=0.5, h_pad=0.8)
         note = f"\nlines: {bin_label} bin means; shaded: min\u2013max per bin" if bin_label else ""
+        if per_sample and drawn:
+            note = "\nlines: every sample"
         which = f"faulty joint {joints[0]}" if len(joints) == 1 else \
             "faulty joints " + ", ".join(str(j) for j in joints)
         if len(onsets) > len(joints):

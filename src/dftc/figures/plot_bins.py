@@ -107,11 +107,18 @@ def _sample_period(trace: Trace) -> float:
 
 
 def _fmt_duration(s: float) -> str:
+    """'5 ms', '1 ms' (a median sample spacing of 0.000999999 s too), '200 µs', '2 s'."""
+    s = float(f"{s:.6g}")
     if s >= 1.0:
         return f"{s:.3g} s"
     if s >= 1e-3:
         return f"{s * 1e3:.3g} ms"
     return f"{s * 1e6:.3g} \u00b5s"
+
+
+def _per_sample(trace: Trace, max_points: int = MAX_POINTS) -> bool:
+    """Whether every envelope bin is one sample (min = max = mean: no band to draw)."""
+    return _bin_size(trace.t.size, max_points) == 1
 
 
 def _bin_label(trace: Trace, max_points: int = MAX_POINTS) -> str:

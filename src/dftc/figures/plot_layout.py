@@ -144,8 +144,12 @@ def _t_end(trace: Trace) -> float:
 
 def _band(ax, t, x, name: str, color: str, bin_label: str, notes: _Notes,
           max_points: int = MAX_POINTS) -> None:
-    """Min-max band plus bin-mean line of a chattering signal."""
+    """Min-max band plus bin-mean line of a chattering signal; a line through every sample where
+    each bin is one sample (``bin_label`` None)."""
     t_c, lo, hi, mean = envelope(t, _display(x, notes), max_points)
+    if bin_label is None:
+        ax.plot(t_c, mean, color=color, linewidth=1.1, label=f"{name} (every sample)")
+        return
     ax.fill_between(t_c, lo, hi, color=color, alpha=_BAND_ALPHA, linewidth=0,
                     label=f"{name} (min\u2013max per {bin_label})")
     ax.plot(t_c, mean, color=color, linewidth=1.1, label=f"{name}, {bin_label} mean")
@@ -241,13 +245,31 @@ def _save(fig, path, trace: Trace, what: str, rows: int, notes: _Notes | None = 
         top_row = fig.axes[:len(fig.axes) // rows]          # subplots come row by row
         axes_px = max(ax.get_tightbbox(r).y1 for ax in top_row)
         shift = (header_px - axes_px - 0.1 * fig.dpi) / (height * fig.dpi)
+        rect = (0.0, 0.0, 1.0, min(1.0, top + shift) if shift > 0 else top)
         if shift > 0:
-            fig.tight_layout(rect=(0.0, 0.0, 1.0, min(1.0, top + shift)), pad=0.4, h_pad=0.8)
+            fig.tight_layout(rect=rect, pad=0.4, h_pad=0.8)
+        _inside(fig, rect)
         path.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=DPI)
     finally:
         plt.close(fig)
     return path
+
+
+def _inside(fig, rect, passes: int = 3) -> None:
+    """Lay out again while an axes' labels stick out of the figure or into its neighbour's: a taller
+    axes can get other, wider tick labels ('-2000' for '0'), which push its y label outwards."""
+    r = fig.canvas.get_renderer()
+    for _ in range(passes):
+        boxes = [ax.get_tightbbox(r) for ax in fig.axes]
+        out = min(b.x0 for b in boxes) < 0.0 or max(b.x1 for b in boxes) > fig.bbox.width
+        # an axes' labels over the plot area of another (a column to its left)
+        over = any(b.x0 < a.get_window_extent(r).x1 and a.get_window_extent(r).x0 < b.x0
+                   and b.y0 < a.get_window_extent(r).y1 and a.get_window_extent(r).y0 < b.y1
+                   for a in fig.axes for ax, b in zip(fig.axes, boxes) if ax is not a)
+        if not (out or over):
+            return
+        fig.tight_layout(rect=rect, pad=0.4, h_pad=0.8)
 
 
 def _no_joints(trace: Trace, path, what: str) -> Path:

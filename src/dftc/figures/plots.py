@@ -11,7 +11,9 @@ chatter at the sample rate, so a plain line through every sample is slow to draw
 and renders as a solid band. Chattering signals are therefore drawn from
 :func:`envelope`: a shaded band between the minimum and maximum of each short
 time bin (the chattering amplitude) and a line through the bin means (the
-low-frequency content). The legend names the bin duration. Smooth signals
+low-frequency content). The legend names the bin duration; a trace of at most
+``MAX_POINTS`` samples has bins of one sample, so it is drawn as a line through every
+sample, without a band. Smooth signals
 (q, q_d, f_a) are drawn through each bin's minimum and maximum sample in time
 order, which looks the same as the full-resolution line at screen resolution.
 
@@ -31,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from dftc.figures.plot_bins import (  # noqa: F401  (the reduction, importable from here)
-    MAX_POINTS, _bin_label, _bin_size, _fmt_duration, _minmax_line, _sample_period, envelope,
+    MAX_POINTS, _bin_label, _bin_size, _fmt_duration, _minmax_line, _per_sample, _sample_period, envelope,
 )
 from dftc.figures.plot_layout import (  # noqa: F401  (the layout, importable from here)
     _BAND_ALPHA, _ONSET_STYLE, DISPLAY_LIMIT, DPI, MAX_MESSAGE_LINES, MAX_ONSETS, MAX_ROWS, ROW_IN, WIDTH_IN,
@@ -66,14 +68,16 @@ def plot_fault_estimates(trace: Trace, path) -> Path:
     notes = _Notes(trace, joints, of, kind)
     fig, axes = _figure(len(joints), 1)
     t = trace.t
-    bl = _bin_label(trace)
+    bl = None if _per_sample(trace) else _bin_label(trace)
     for r, j in enumerate(joints):
         ax = axes[r, 0]
         t_c, lo, hi, mean = envelope(t, _display(trace.f_a_hat[:, j - 1], notes))
-        ax.fill_between(t_c, lo, hi, color="C1", alpha=_BAND_ALPHA, linewidth=0,
-                        label=f"estimate (min\u2013max per {bl})")
+        if bl is not None:
+            ax.fill_between(t_c, lo, hi, color="C1", alpha=_BAND_ALPHA, linewidth=0,
+                            label=f"estimate (min\u2013max per {bl})")
         _line(ax, t, trace.f_a[:, j - 1], notes, color="C0", linewidth=2.6, label="actual fault")
-        ax.plot(t_c, mean, color="#e8590c", linewidth=1.0, label=f"estimate, {bl} mean")
+        ax.plot(t_c, mean, color="#e8590c", linewidth=1.0,
+                label="estimate (every sample)" if bl is None else f"estimate, {bl} mean")
         _mark_onsets(ax, trace, notes, j, only_joint=True)
         if by_joint:
             ax.set_title(f"joint {j}: actual vs estimated actuator fault", fontsize=10)
@@ -116,7 +120,7 @@ def plot_errors_and_torques(trace: Trace, path) -> Path:
     notes = _Notes(trace, joints, trace.n_joints)
     fig, axes = _figure(len(joints), 2)
     t = trace.t
-    bl = _bin_label(trace)
+    bl = None if _per_sample(trace) else _bin_label(trace)
     for r, j in enumerate(joints):
         ax = axes[r, 0]
         with np.errstate(over="ignore", invalid="ignore"):

@@ -1,4 +1,5 @@
-"""The figure of what each module sensed against the truth, over a short time window.
+"""The figure of what each module sensed against the truth, over a short time window (by default
+around the first fault's onset: default_window).
 
 One row per joint shown (at most plots.MAX_ROWS, the faulty joints first, as figures/plots.py chooses
 them), three columns sharing the time axis [s]:
@@ -29,20 +30,33 @@ from dftc.figures.plots import MAX_ONSETS, MAX_POINTS, MAX_ROWS, _display, _figu
 from dftc.io.trace import Trace
 
 FILENAME = "sensing.png"
-WINDOW_START = 1.0          # s: the default window starts here (after the start-up transient) ...
+WINDOW_START = 1.0          # s: a fault-free run's default window starts here (after the start-up transient) ...
 WINDOW_S = 0.2              # ... and lasts this long; shorter or stopped runs: the last WINDOW_S recorded
+LEAD_S = 0.05               # s: a faulty run's window starts this long before its first fault's onset
 
-__all__ = ["plot_sensing", "default_window", "FILENAME", "WINDOW_START", "WINDOW_S"]
+__all__ = ["plot_sensing", "default_window", "FILENAME", "WINDOW_START", "WINDOW_S", "LEAD_S"]
 
 _COLUMNS = (("position", "rad", "q", "q_sensed"), ("velocity", "rad/s", "dq", "dq_sensed"),
             ("torque", "N m", "tau_s", "tau_s_sensed"))
 _SYMBOLS = {"q": "q", "dq": "\\dot q", "tau_s": "\\tau_s"}
 
 
+def _first_onset(trace: Trace) -> float | None:
+    onsets = plots._onsets_by_time(trace)
+    return next(iter(onsets), None)
+
+
 def default_window(trace: Trace) -> tuple[float, float]:
-    """[WINDOW_START, WINDOW_START + WINDOW_S] of a completed run that long; otherwise the last
-    WINDOW_S s recorded (all of them if fewer), ending at the last sample."""
+    """Of a completed run with a fault, WINDOW_S s from LEAD_S before its first onset (moved to lie
+    within the samples); of a completed fault-free run that long, [WINDOW_START, WINDOW_START +
+    WINDOW_S]; otherwise the last WINDOW_S s recorded (all of them if fewer), ending at the last
+    sample."""
     t = np.asarray(trace.t, dtype=float)
+    onset = _first_onset(trace)
+    if trace.completed and onset is not None and t.size >= 2:
+        first, last = float(t[0]), float(t[-1])
+        t0 = max(first, min(onset - LEAD_S, last - WINDOW_S))
+        return t0, min(last, t0 + WINDOW_S)
     end = WINDOW_START + WINDOW_S
     long_enough = math.isfinite(trace.duration) and trace.duration >= end and t.size and t[-1] >= WINDOW_START
     if trace.completed and long_enough:

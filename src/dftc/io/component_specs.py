@@ -57,8 +57,8 @@ def specs() -> dict:
     if key in _cache:
         return _cache[key]
     obs, ctrl = registry.components("observer"), registry.components("controller")
-    observer = {"level": (choice(*(c.name for c in obs), *LEVEL_ALIASES), "local")}
-    controller = {"kind": (choice(*(c.name for c in ctrl)), "dftc"), "regime": (choice(*REGIMES), "paper")}
+    observer = {"level": (choice(*(c.name for c in obs), *LEVEL_ALIASES, plugins=True), "local")}
+    controller = {"kind": (choice(*(c.name for c in ctrl), plugins=True), "dftc"), "regime": (choice(*REGIMES), "paper")}
     declared = {"observer": {}, "controller": {}}
     _merge(controller, declared["controller"], USE, "controller")
     baselines, components = {}, {}

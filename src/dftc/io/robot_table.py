@@ -88,7 +88,7 @@ def _urdf_path(ref: str, source: str) -> str:
     if ref in SHIPPED_URDFS:
         return ref
     p = Path(ref)
-    if not p.is_absolute() and source not in ("<dict>", ""):
+    if not p.is_absolute() and source not in ("<dict>", "<string>", ""):
         p = Path(source).resolve().parent / p
     try:
         is_file = p.is_file()

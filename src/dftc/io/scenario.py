@@ -8,6 +8,7 @@ steps, record memory) are checked before anything is built. Fault expressions ar
 """
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -22,12 +23,13 @@ from dftc.io.scenario_paths import set_path as _set_path
 from dftc.io.textio import read_text
 from dftc.io.schema import (FAULT_BASE, FDI, FRICTION,  # noqa: F401
     GRAVITY_VECTOR, JOINT_MODULE, JOINT_PROPS, LINK_MODULE, MAX_FAULTS, MAX_FILE_BYTES, MAX_JOINTS, MAX_MODULES,
-    LEVEL_ALIASES, MAX_NAME, MAX_STEPS, NETWORKS, OBSERVER_LEVELS, PLACEMENT, MAX_RUN, MAX_SEED, REGIMES, REQUIRED,
+    LEVEL_ALIASES, MAX_NAME, MAX_STRING, MAX_STEPS, NETWORKS, OBSERVER_LEVELS, PLACEMENT, MAX_RUN, MAX_SEED, REGIMES, REQUIRED,
     ROBOT_MODELS, SIMULATION, TOP, TRAJECTORY, ScenarioError, check_tree, choice, defaults, limit, list_of_tables,
     name as check_name, record_bytes, recording, show, integer, sub, table, text)
 
 
 _UNSET = object()
+REPLACED = " (as given; faults since replaced)"    # appended to a description whose faults were replaced
 
 
 @dataclass(frozen=True)
@@ -48,7 +50,7 @@ class Scenario:
     observer: dict
     controller: dict
     networks: dict
-    source: str = "<dict>"
+    source: str = field(default="<dict>", compare=False)   # where it was read from (not what it is)
     programs: list = field(default_factory=list, repr=False)
     robot_spec: dict = field(default_factory=dict)   # the validated [robot] table (without joints)
     baselines: dict = field(default_factory=lambda: table("baselines", {}, component_specs.specs()["baselines"]))
@@ -114,7 +116,25 @@ class Scenario:
         raw = thaw(self.given or filled)
         for path, v in changes.items():
             _set_path(raw, filled, path, thaw(v))
-        return from_dict(raw, self.source)
+        new = from_dict(raw, self.source)
+        if new.faults != self.faults and new.description == self.description != "" and "description" not in changes \
+                and not new.description.endswith(REPLACED) \
+                and len(new.description) + len(REPLACED) <= MAX_STRING:     # the text no longer tells the faults
+            raw["description"] = new.description + REPLACED
+            new = dataclasses.replace(new, description=raw["description"], given=raw)
+        return new
+
+    def to_toml(self) -> str:
+        """The scenario as a TOML file, every field filled (defaults and presets written out, URDF
+        paths absolute): ``dftc.loads(sc.to_toml()) == sc``."""
+        from dftc.io.toml_out import dumps
+        return dumps(self.to_dict())
+
+    def save(self, path: str | Path) -> Path:
+        """Write ``to_toml()`` into the file ``path`` (atomically); ``dftc.load(path) == sc``."""
+        from dftc.io.atomic import write_text
+        write_text(Path(path), self.to_toml())
+        return Path(path)
 
     def with_simulation(self, **changes) -> "Scenario":
         """A copy with some [simulation] fields changed (validated again)."""
@@ -281,9 +301,7 @@ def _faults(data, n: int, duration: float) -> tuple[list[dict], list]:
     for k, f in enumerate(list_of_tables("faults", data, MAX_FAULTS)):
         kinds = component_specs.specs()["fault_kinds"]
         kind = f.get("kind", "expression" if "expression" in f else None)
-        if not isinstance(kind, str) or kind not in kinds:
-            raise ScenarioError(f"faults[{k}].kind: must be one of {', '.join(map(repr, kinds))}, "
-                                f"got {show(kind)}")
+        choice(*kinds, plugins=True)(f"faults[{k}].kind", kind)      # a user kind: hints at --plugin
         f = table(f"faults[{k}]", f, {**FAULT_BASE, "kind": (choice(*kinds), kind), **kinds[kind]})
         if f["joint"] > n:
             raise ScenarioError(f"faults[{k}].joint: must be in [1, {n}], got {f['joint']}")
@@ -313,6 +331,20 @@ def read_toml(path: str | Path, what: str = "scenario file") -> dict:
         raise ScenarioError(f"{where}: cannot read file ({exc.strerror or exc})") from None
     except ValueError as exc:
         raise ScenarioError(f"{where}: {exc}") from None
+    return parse_toml(text_, where)
+
+
+def loads(text_: str, source: str = "<string>") -> Scenario:
+    """Read and validate a scenario from TOML text (``Scenario.to_toml``), at most MAX_FILE_BYTES."""
+    if not isinstance(text_, str):
+        raise ScenarioError(f"scenario: expected TOML text (str), got {type(text_).__name__}")
+    if len(text_.encode("utf-8", "surrogatepass")) > MAX_FILE_BYTES:
+        raise ScenarioError(f"scenario: at most {MAX_FILE_BYTES} bytes of TOML, got {len(text_)} characters")
+    return from_dict(parse_toml(text_, "scenario"), source)
+
+
+def parse_toml(text_: str, where: str) -> dict:
+    """tomllib.loads, its errors as one-line ScenarioErrors naming ``where``."""
     try:
         raw = tomllib.loads(text_)
     except tomllib.TOMLDecodeError as exc:

@@ -137,14 +137,48 @@ def text(limit: int = MAX_STRING):
 def name(path, v):
     v = text(MAX_NAME)(path, v)
     if not all(c.isascii() and (c.isalnum() or c in "-_") for c in v):
-        raise ScenarioError(f"{path}: use ASCII letters, digits, '-' and '_' only, got {show(v)}")
+        hint = ""
+        if "." in v or "+" in v:     # a number in the name: rho1_0.5 -> rho1_0p5
+            hint = f" (allowed form: {show(_name_form(v))}, a number's '.' written as p and its '-' as m)"
+        raise ScenarioError(f"{path}: use ASCII letters, digits, '-' and '_' only, got {show(v)}{hint}")
     return v
 
 
-def choice(*options):
+def _name_form(v: str) -> str:
+    """``v`` in the allowed form: '.' as p, '+' dropped, '-' before a digit as m, anything else as '_'."""
+    out = []
+    for k, c in enumerate(v):
+        nxt = v[k + 1:k + 2]
+        if c == ".":
+            out.append("p")
+        elif c == "+":
+            continue
+        elif c == "-" and nxt.isdigit() and (k == 0 or not v[k - 1].isalnum()):
+            out.append("m")
+        else:
+            out.append(c if c.isascii() and (c.isalnum() or c in "-_") else "_")
+    return "".join(out)
+
+
+PLUGIN_HINT = " (a component of a plugin? pass --plugin FILE)"
+
+
+def near(word, options) -> str:
+    """' (did you mean 'x'?)' for the closest of ``options`` to a misspelt ``word``, else ''."""
+    import difflib
+    if not isinstance(word, str):
+        return ""
+    found = difflib.get_close_matches(word, [str(o) for o in options], n=1, cutoff=0.6)
+    return f" (did you mean {found[0]!r}?)" if found else ""
+
+
+def choice(*options, plugins: bool = False):
+    """One of ``options``; a near miss is named, and with ``plugins`` (a component's name) a name
+    that is no near miss is hinted to come from a plugin."""
     def check(path, v):
         if not isinstance(v, str) or v not in options:
-            raise ScenarioError(f"{path}: must be one of {', '.join(map(repr, options))}, got {show(v)}")
+            hint = near(v, options) or (PLUGIN_HINT if plugins and isinstance(v, str) else "")
+            raise ScenarioError(f"{path}: must be one of {', '.join(map(repr, options))}, got {show(v)}{hint}")
         return v
     check.json = {"enum": list(options)}
     return check
@@ -244,7 +278,8 @@ def table(path: str, data: Any, spec: dict[str, tuple[Callable, Any]]) -> dict:
         raise ScenarioError(f"{path}: expected a table, got {type(data).__name__}")
     unknown = sorted(set(data) - set(spec))
     if unknown:
-        raise ScenarioError(f"{path}.{unknown[0]}: unknown key (allowed: {', '.join(sorted(spec))})")
+        raise ScenarioError(f"{path}.{unknown[0]}: unknown key{near(unknown[0], spec)} "
+                            f"(allowed: {', '.join(sorted(spec))})")
     out = {}
     for key, (check, default) in spec.items():
         p = f"{path}.{key}" if path else key

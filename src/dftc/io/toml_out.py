@@ -13,8 +13,13 @@ import re
 _BARE = re.compile(r"[A-Za-z0-9_-]+")
 
 
+def _string(s: str) -> str:
+    """A TOML basic string: JSON's escapes, and DEL escaped too (TOML allows no control character)."""
+    return json.dumps(s, ensure_ascii=False).replace("\x7f", "\\u007f")
+
+
 def _key(k: str) -> str:
-    return k if _BARE.fullmatch(k) else json.dumps(k)
+    return k if _BARE.fullmatch(k) else _string(k)
 
 
 def _value(v) -> str:
@@ -29,7 +34,7 @@ def _value(v) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
+        return _string(v)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_value(x) for x in v) + "]"
     if isinstance(v, dict):

@@ -7,8 +7,9 @@ detection thresholds (fdi.report) and gives the fault-free post/pre tracking rat
 
 The runs go through ``batch.simulate_many`` a few at a time (memory stays bounded: a paper
 file records every sample); of each trace only the rows and the figure's window are kept.
-Output: DIR/comparison.csv (one row per variant x joint), DIR/comparison.json (the same rows
-and the scenario name), DIR/comparison.png (figures/comparison_plot.py: every faulty joint).
+Output: DIR/comparison.csv (one row per variant x joint), DIR/comparison.json (the same rows,
+the scenario name and the figure's curves), DIR/comparison.png (figures/comparison_plot.py: every
+faulty joint, the built-in controllers and every registered user controller, figure_variants).
 
 Windows are those of analysis/metrics.py, per joint: ``tracking_max_transient`` is max |q_d - q| over
 the joint's transient window (a faulty joint: [own onset, own onset + 1 s]; a healthy one:
@@ -35,7 +36,7 @@ from dftc.analysis import tallies
 from dftc.analysis.fdi import calibrated, calibration_runs
 from dftc.analysis.metrics import (SETTLE_FROM, joint_metrics, max_abs, own_onsets, post_mask, pre_mask, ratio,
     rms, trace_windows, transient_mask)
-from dftc.studies.regimes import check_name_room, controllers, observers, variant, variant_name
+from dftc.studies.regimes import CONTROLLERS, check_name_room, controllers, observers, variant, variant_name
 from dftc.io.scenario import REGIMES, Scenario, ScenarioError
 from dftc.io.trace import Trace
 
@@ -49,6 +50,13 @@ RUNS_PER_CALL = 8               # runs per simulate_many call (at least; more wi
 HEAD = ("controller", "regime", "observer", "decentralized", "joint", "faulty")
 TAIL = ("tracking_max_transient", "detection_delay", "isolated_joint", "false_alarms", "post_pre_ratio",
         "post_pre_ratio_fault_free", "coupling_explained", "false_estimate_ratio", "completed")
+
+
+def figure_variants() -> tuple[tuple[str, str], ...]:
+    """(controller, regime) of comparison.png's curves, at FIGURE_OBSERVER: FIGURE_VARIANTS and then
+    every registered user controller (a DFTC-like one, named dftc..., in its practical regime)."""
+    users = controllers()[len(CONTROLLERS):]
+    return FIGURE_VARIANTS + tuple((c, "practical" if c.startswith("dftc") else NO_REGIME) for c in users)
 
 
 def variants() -> list[tuple[str, str, str]]:
@@ -246,7 +254,7 @@ def _runs_per_call(sc: Scenario, threads: int | None) -> int:
     return max(1, min(want, fit) // group)
 
 
-def _run_chunk(chunk, threads, onsets, curves, log) -> list[dict]:
+def _run_chunk(chunk, threads, onsets, curves, log, drawn: tuple = ()) -> list[dict]:
     """Two simulate_many calls: the variants' fault-free runs (told the faulty run's onsets), then
     the variants with their thresholds; keeps the rows and the figure's windows (the traces,
     views of the recording buffers, go when this returns)."""
@@ -263,7 +271,7 @@ def _run_chunk(chunk, threads, onsets, curves, log) -> list[dict]:
         rows += rows_of_run(controller, regime, observer, tr, tw, v_sc.fdi)
         if not tr.completed and log:
             log(f"{v_sc.name}: {tr.message}")
-        if observer == FIGURE_OBSERVER and (controller, regime) in FIGURE_VARIANTS:
+        if observer == FIGURE_OBSERVER and (controller, regime) in drawn:
             curves[(controller, regime)] = {j: figure_window(tr, j, o) for j, o in onsets.items()}
     return rows
 
@@ -282,7 +290,7 @@ def compare(sc: Scenario, out_dir: str | Path, threads: int | None = None, log=N
     into ``out_dir``; return the rows (one per variant x joint)."""
     check(sc, threads)
     out = Path(out_dir)
-    plan = variants()
+    plan, figure = variants(), figure_variants()
     pairs = [(v, variant_of(sc, *v), twins_of(sc, v)) for v in plan]
     per_call = _runs_per_call(sc, threads)
     from dftc.figures.plots import MAX_ROWS
@@ -294,14 +302,17 @@ def compare(sc: Scenario, out_dir: str | Path, threads: int | None = None, log=N
         chunk = pairs[start:start + per_call]
         if log:
             log(f"{sc.name}: variants {start + 1}-{start + len(chunk)} of {len(pairs)} ...")
-        rows += _run_chunk(chunk, threads, shown, curves, log)
+        rows += _run_chunk(chunk, threads, shown, curves, log, figure)
     out.mkdir(parents=True, exist_ok=True)
     write_rows(rows, out / "comparison.csv")
-    write_text(out / "comparison.json", json.dumps({"scenario": sc.name, "rows": rows}, indent=2) + "\n")
+    drawn = [(_label(c, r), curves[(c, r)]) for c, r in figure if (c, r) in curves]
+    write_text(out / "comparison.json", json.dumps({"scenario": sc.name, "rows": rows,
+                                                    "figure": {"observer": FIGURE_OBSERVER,
+                                                               "curves": [name for name, _ in drawn]}},
+                                                   indent=2) + "\n")
     from dftc.figures.comparison_plot import plot_comparison
     with replacing(out / "comparison.png") as tmp:
-        plot_comparison([(_label(c, r), curves[(c, r)]) for c, r in FIGURE_VARIANTS if (c, r) in curves],
-                        sc.name, onsets, FIGURE_OBSERVER, tmp)
+        plot_comparison(drawn, sc.name, onsets, FIGURE_OBSERVER, tmp)
     return rows
 
 

@@ -6,6 +6,7 @@ import json
 import math
 import os
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -57,19 +58,37 @@ def detection(trace: Trace, fault_free, settings: dict) -> dict:
         return {"skipped": str(exc), "settings": dict(settings)}
 
 
+def thinned(trace: Trace, every: int) -> Trace:
+    """What the same run recording every ``every``-th control sample writes (samples 0, every, ...;
+    its tallies, which make its metrics those of every sample), from a run that recorded every sample
+    and tallied (engine/watch.py ``Watch.tally_all``)."""
+    from dftc.engine import tally as T
+    if every == 1:
+        return trace
+    if trace.tally is None or trace.record_period != trace.control_period:
+        raise ValueError("thinned: the run must record every control sample and tally (Watch.tally_all)")
+    tally = {k: v.copy() for k, v in trace.tally.items()}
+    tally["run"][T.EVERY] = every
+    return replace(trace, record_period=trace.record_period * every, t=trace.t[::every],
+                   signals={k: v[::every] for k, v in trace.signals.items()}, tally=tally)
+
+
 def write_run(trace: Trace, out_dir: str | Path, figures: bool = True, fault_free=None,
-              fdi_settings: dict | None = None) -> dict:
-    """Write DIR/<scenario>/{metrics.json, trace.npz, *.png}; returns the metrics. With the run's
+              fdi_settings: dict | None = None, record_every: int = 1) -> dict:
+    """Write ``DIR/<scenario>/{metrics.json, trace.npz, *.png}``; returns the metrics. With the run's
     fault-free run(s) (a Trace or a list of them: fdi.calibration_runs), metrics.json also holds
-    its fault detection (``detection``, analysis/fdi.py)."""
+    its fault detection (``detection``, analysis/fdi.py). ``record_every`` > 1: trace.npz and
+    metrics.json are those of ``thinned(trace, record_every)`` (the same metrics), the figures still
+    drawn from every sample."""
     d = Path(out_dir) / trace.scenario
     d.mkdir(parents=True, exist_ok=True)
-    m = run_metrics(trace)
+    kept = thinned(trace, record_every)
+    m = run_metrics(kept)
     if fault_free is not None:
-        m["detection"] = detection(trace, fault_free, fdi_settings)
+        m["detection"] = detection(kept, fault_free, fdi_settings)
     m = json_safe(m)
     with replacing(d / "trace.npz") as tmp:
-        trace.save(tmp)
+        kept.save(tmp)
     write_text(d / "metrics.json", json.dumps(m, indent=2) + "\n")
     if figures:
         from dftc.figures.plots import FILENAMES, plot_errors_and_torques, plot_fault_estimates, plot_tracking

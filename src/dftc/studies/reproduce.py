@@ -1,7 +1,14 @@
-"""The paper's two simulations, end to end: runs, fault-free twins, a step check, report."""
+"""The paper's two simulations, end to end: runs, fault-free twins, a step check, report.
+
+trace.npz keeps every RECORD_EVERY-th control sample (1 ms at the paper's 0.1 ms period) and the
+loop's tallies, from which its metrics and detection are those of every sample (engine/tally.py);
+the figures are drawn from every sample of the run; the twins and the step check's runs record
+every RECORD_EVERY-th sample alone. ``record_every = 1`` keeps every sample everywhere.
+"""
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -12,7 +19,7 @@ from dftc.analysis.metrics import run_metrics
 from dftc.studies.outputs import json_safe, write_run
 from dftc.studies.report import STEP_TOLERANCE, write_report
 from dftc.studies.regimes import check_name_room
-from dftc.io.scenario import PAPER, Scenario, shipped
+from dftc.io.scenario import PAPER, Scenario, ScenarioError, shipped
 from dftc.engine.build import build
 from dftc.engine.sim import simulate
 from dftc.engine.watch import Watch, twin_watch
@@ -46,6 +53,14 @@ def _changes(base: dict, other: dict) -> list[dict]:
     return rows
 
 
+RECORD_EVERY = 10
+
+
+def recorded(sc: Scenario, every: int) -> Scenario:
+    """``sc`` recording every ``every``-th control sample (its metrics do not change)."""
+    return sc.with_simulation(record_every=int(every))
+
+
 def step_check(sc: Scenario, perturbation: float = 1e-9) -> dict:
     """Rerun with the plant step halved and quartered (controller period unchanged).
 
@@ -57,7 +72,7 @@ def step_check(sc: Scenario, perturbation: float = 1e-9) -> dict:
     dt = sc.simulation["dt"]
     base = json_safe(run_metrics(simulate(sc)))
     steps = {}
-    for div in (2, 4):
+    for div in (2, 4):       # each control sample is div plant steps: the same recorded samples
         other = json_safe(run_metrics(simulate(sc.with_simulation(dt=dt / div))))
         rows = _changes(base, other)
         steps[div] = {"dt": dt / div, "rows": rows, "worst": max(rows, key=lambda r: r["relative_change"])}
@@ -87,28 +102,66 @@ class Reproduction:
     step: dict           # scenario name -> step_check result
 
 
+class Progress:
+    """Lines ``[k/N] what (s) · elapsed · about T left``, the time left from the work done so far
+    (a step's work: its plant steps times its joints)."""
+
+    def __init__(self, work: list[float], log):
+        self.work, self.k, self.done, self.log = work, 0, 0.0, log
+        self.t0 = self.last = time.perf_counter()
+
+    def step(self, what: str) -> None:
+        now = time.perf_counter()
+        self.done += self.work[self.k]
+        self.k += 1
+        left = (now - self.t0) * (sum(self.work) - self.done) / self.done
+        tail = f", about {left:.0f} s left" if self.k < len(self.work) else ""
+        self.log(f"[{self.k}/{len(self.work)}] {what} ({now - self.last:.1f} s; {now - self.t0:.0f} s so far{tail})")
+        self.last = now
+
+
+STEP_CHECK_WORK = 1 + 2 + 4 + 2      # the run at dt, dt / 2 and dt / 4, and the two nudged ones
+FIGURES_WORK = 8                     # the figures of a run take about as long as 8 runs
+
+
+def work_of(scenarios, figures: bool, check_step: bool) -> list[float]:
+    """Each step's work (Progress): per scenario its twin, its run (with figures), its step check."""
+    work = []
+    for sc in scenarios:
+        unit = sc.simulation["duration"] / sc.simulation["dt"] * sc.n_joints
+        work += [unit, (1 + FIGURES_WORK * figures) * unit] + ([STEP_CHECK_WORK * unit] if check_step else [])
+    return work
+
+
 def reproduce(out_dir: str | Path, figures: bool = True, check_step: bool = True,
-              docs_dir: str | Path | None = None, log=print) -> Reproduction:
-    """Run both paper configurations; write DIR/<name>/..., DIR/report.md (and docs if asked)."""
+              docs_dir: str | Path | None = None, log=print, record_every: int = RECORD_EVERY) -> Reproduction:
+    """Run both paper configurations; write DIR/<name>/..., DIR/report.md (and docs if asked).
+    Each run records every ``record_every``-th control sample (module docstring)."""
+    scenarios = {name: shipped(name) for name in PAPER}
+    try:
+        recorded(scenarios[PAPER[0]], record_every)
+    except ScenarioError as exc:        # the schema's bound, under this function's name and the option's
+        raise ScenarioError(str(exc).replace("simulation.record_every", "record_every (--record-every)")) from None
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     res = Reproduction({}, {}, {}, {})
-    for name in PAPER:
-        sc = shipped(name)
+    progress = Progress(work_of(scenarios.values(), figures, check_step), log)
+    for name, sc in scenarios.items():
         res.scenarios[name] = sc
-        log(f"running {name} without its fault ...")     # first: it sets the run's thresholds
-        twin = simulate(fault_free(sc), twin_watch(sc.faults))
-        log(f"running {name} ...")
-        tr = simulate(sc, Watch(thresholds=fdi.calibrated(twin, sc.fdi)))
+        twin = simulate(recorded(fault_free(sc), record_every), twin_watch(sc.faults))   # it sets the thresholds
+        progress.step(f"{name} without its fault")
+        tr = simulate(sc, Watch(thresholds=fdi.calibrated(twin, sc.fdi), tally_all=record_every > 1))
         if not tr.completed:
             log(f"{name}: {tr.message}")
-        res.metrics[name] = write_run(tr, out, figures, fault_free=twin, fdi_settings=sc.fdi)
+        res.metrics[name] = write_run(tr, out, figures, fault_free=twin, fdi_settings=sc.fdi, record_every=record_every)
         write_run(twin, out, figures=False)
         res.fault_free[name] = json_safe(run_metrics(twin, windows_of=tr))
+        progress.step(f"{name}, its metrics and figures")
+        del tr, twin
         if check_step:
-            log(f"step check for {name} (dt halved) ...")
-            res.step[name] = step_check(sc)
+            res.step[name] = step_check(recorded(sc, record_every))
             write_text(out / name / "step_check.json", json.dumps(res.step[name], indent=2) + "\n")
+            progress.step(f"step check for {name} (dt halved and quartered)")
     write_report(res, out / "report.md", image_prefix="")
     if docs_dir is not None:
         docs = Path(docs_dir)

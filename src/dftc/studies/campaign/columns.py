@@ -8,6 +8,8 @@ byte, whatever the number of workers and the order in which chunks finish.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import pyarrow as pa
 
 # the standard axes, always present (a campaign that does not vary one writes the base's value)
@@ -51,8 +53,10 @@ RUN = {
     "isolated_correctly": pa.bool_(),# isolated_joint == faulty_joint (null: no fault or not calibrated)
     "detection_delay": pa.float64(), # s, of the faulty joint
     "estimate_nrmse": pa.float64(),  # fault_estimate_nrmse of the faulty joint
+    "estimate_nrmse_null": pa.string(),  # why estimate_nrmse is null (nulls.py), else null
     "recovery_from": pa.float64(),   # s: fault_onset + recovery.time
     "recovery_error": pa.float64(),  # rad: max over joints and t >= recovery_from of |q_d - q|; null if diverged
+    "recovery_error_null": pa.string(),  # why recovery_error is null (nulls.py), else null
     "recovered": pa.bool_(),         # completed and recovery_error <= recovery.tolerance
 }
 
@@ -120,3 +124,22 @@ def schemas(extra: dict[str, pa.DataType]) -> tuple[pa.Schema, pa.Schema]:
 
 
 TIMING_SCHEMA = pa.schema(list(TIMING.items()))
+
+
+def to_pandas(table: pa.Table):
+    """``table`` as a pandas DataFrame with the types it was written with: int64 and bool columns stay
+    integers and booleans where they hold nulls (pandas ``Int64`` and ``boolean``, null as ``pd.NA``),
+    strings are ``string``; float64 stays float64 (null as NaN)."""
+    import pandas as pd
+    mapping = {pa.int64(): pd.Int64Dtype(), pa.bool_(): pd.BooleanDtype(), pa.string(): pd.StringDtype()}
+    return table.to_pandas(types_mapper=mapping.get)
+
+
+def read_dataframe(out, part: str = "runs"):
+    """A campaign's ``part`` (runs, joints or timing) in ``out`` as to_pandas gives it, sorted by run id (and joint)."""
+    from dftc.studies.campaign.store import PARTS, Store
+    if part not in PARTS:
+        raise ValueError(f"part: must be one of {', '.join(PARTS)}, got {part!r}")
+    if not any((Path(out) / part).glob("part-*.parquet")):
+        raise ValueError(f"out: {str(out)!r} holds no campaign results ({part}/part-*.parquet)")
+    return to_pandas(Store(out).read(part))

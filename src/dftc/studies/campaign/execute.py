@@ -67,6 +67,8 @@ def run_campaign(c: Campaign, out: str | Path, source_text: str | None = None, s
     of it), "chunks_wall_s" (until the last chunk was written; 0 if none ran), "write_s" (writing
     parts), "summary"}. ``on_chunk(done, total)`` is called after each chunk is written."""
     t0 = time.perf_counter()
+    from dftc.engine.probe import check_registered
+    check_registered()           # a user step that does not compile stops here, not in the workers
     if source_text is None and Path(c.source).is_file():
         source_text = Path(c.source).read_text(encoding="utf-8")
     rows = expand.runs(c)

@@ -10,6 +10,9 @@ noise.uniform(sampler_seed, r, k, S_SAMPLER, 0) mapped to a list entry, an integ
 or a value of [low, high] (uniform, or uniform in log for loguniform). A run's axes depend on
 (sampler_seed, r) alone, not on the other runs.
 
+A dotted-path axis into one component's own table (components.<name>.*, baselines.<name>.*) crosses
+only the runs of that controller or observer; the others take it once, null.
+
 A run's calibration group is its axes without the fault axes: the runs of one group share the
 fault-free runs that set their detection thresholds. Chunks pack whole groups, in order, up to
 ``chunk_size`` runs (a larger group is split into near-equal parts).
@@ -79,6 +82,29 @@ def _value(c: Campaign, base: str, name: str):
             "gains": "file", "preset": sc.preset, "seed": sc.seed}[name]
 
 
+def owner(path: str) -> tuple[str, str] | None:
+    """(kind, name) of the controller or observer whose own table holds ``path`` (components.<name>.*,
+    baselines.<name>.*); None for a field every run reads."""
+    from dftc.components import registry
+    for kind in ("controller", "observer"):
+        for comp in registry.components(kind):
+            if comp.table not in ("controller", "observer") and (path + ".").startswith(comp.table + "."):
+                return kind, comp.name
+    return None
+
+
+def applies(path: str, d: dict) -> bool:
+    """Whether a run (its axes ``d``) uses the dotted path: a component's own field only where the run
+    runs that component."""
+    own = owner(path)
+    if own is None:
+        return True
+    kind, name = own
+    if kind == "controller":
+        return d["controller"] == name
+    return LEVEL_ALIASES.get(d["observer"], d["observer"]) == name
+
+
 def _outer(c: Campaign, base: str) -> list[dict]:
     """Every combination of the non-fault axes of one base, in grid order."""
     combos = [{"base": base}]
@@ -93,8 +119,8 @@ def _outer(c: Campaign, base: str) -> list[dict]:
               for r in (regimes if d["controller"].startswith("dftc") else (None,))]
     for name in ("observer", "gains", "preset"):
         extend(name, c.axes[name].grid() if name in c.axes else (_value(c, base, name),))
-    for p in c.paths:
-        extend(p, c.axes[p].grid())
+    for p in c.paths:           # a component's own field: only for the runs of that component, else null
+        combos = [{**d, p: v} for d in combos for v in (c.axes[p].grid() if applies(p, d) else (None,))]
     extend("seed", c.axes["seed"].grid() if "seed" in c.axes else (_value(c, base, "seed"),))
     return combos
 
@@ -106,9 +132,15 @@ def count(c: Campaign) -> int:
     total = 0
     for base in c.bases:
         ctrl = c.axes["controller"].grid() if "controller" in c.axes else (_value(c, base, "controller"),)
+        levels = c.axes["observer"].grid() if "observer" in c.axes else (_value(c, base, "observer"),)
         nreg = c.axes["regime"].size() if "regime" in c.axes else 1
-        outer = sum(nreg if x.startswith("dftc") else 1 for x in ctrl)
-        for name in ("observer", "gains", "preset", "seed", *c.paths):
+        outer = 0
+        for x in ctrl:
+            for level in levels:
+                d = {"controller": x, "observer": level}
+                outer += (nreg if x.startswith("dftc") else 1) * math.prod(
+                    c.axes[p].size() for p in c.paths if applies(p, d))
+        for name in ("gains", "preset", "seed"):
             outer *= c.axes[name].size() if name in c.axes else 1
         total += outer * len(_fault_variants(c, base))
     return total
@@ -150,6 +182,8 @@ def sample(c: Campaign, run_id: int) -> dict:
         d["regime"] = None
     for p in c.paths:
         d[p] = _draw(c, run_id, next(k), c.axes[p])
+        if not applies(p, d):
+            d[p] = None
     d["seed"] = _draw(c, run_id, next(k), c.axes["seed"]) if "seed" in c.axes else _value(c, base, "seed")
     kind = _draw(c, run_id, next(k), c.axes["fault_kind"]) if "fault_kind" in c.axes else "base"
     mk, jk, ok = next(k), next(k), next(k)
@@ -202,7 +236,7 @@ def scenario_of(c: Campaign, axes: dict, run_id: int):
     if faults is not None:
         changes["faults"] = faults
     for p in c.paths:
-        if p in axes:
+        if axes.get(p) is not None:        # null: a component's field in a run of another component
             changes[p] = axes[p]
     return sc.replace(changes)
 
@@ -262,6 +296,15 @@ def _checked(a: Axis) -> tuple:
 def check_runs(c: Campaign) -> None:
     """Build a scenario for every value of every axis (one axis at a time, the others at their first
     value), on every base, so that a value no run can take is refused before anything runs."""
+    for path in c.paths:                  # a component's own field: some run must run that component
+        own = owner(path)
+        if own is None:
+            continue
+        kind, name = own
+        used = c.axes[kind].grid() if kind in c.axes else [_value(c, b, kind) for b in c.bases]
+        if name not in {LEVEL_ALIASES.get(u, u) for u in used}:
+            raise ScenarioError(f"axes.{path}: no run runs {kind} {name!r} (axes.{kind}), so the axis would "
+                                "change nothing")
     for base in c.bases:
         sc0 = c.scenarios[base]
         kinds = c.axes["fault_kind"].grid() if "fault_kind" in c.axes else ("base",)

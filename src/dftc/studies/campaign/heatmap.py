@@ -3,12 +3,14 @@
 One figure per base x observer level (x each value of any other varied axis but the seed): one
 column of panels per controller, one row per fault kind that has a magnitude (its magnitudes from
 mildest to most severe, left to right), and one more row for the kinds without one (x: the kinds;
-the fault-free kind spans every joint; more than MAX_COLUMNS magnitudes are pooled into bins). Colour: the share of runs recovered, 0 to 100 %, written in
-each cell; a black box marks the envelope of each joint (summary.envelope); grey: not run.
+the fault-free kind spans every joint; more than MAX_COLUMNS magnitudes are pooled into bins).
+Colour (cividis, colour-blind safe): the share of runs recovered, 0 to 100 %, written in each cell
+above its number of runs (n =); a black box marks the envelope of each joint (summary.envelope); grey: not run.
 """
 from __future__ import annotations
 
 import re
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -25,10 +27,10 @@ from dftc.studies.campaign.summary import STANDARD  # noqa: F401
 
 INSIDE = ("seed", "fault_magnitude", "fault_joint", "fault_kind", "controller")   # drawn within one figure
 UNITS = {"value": "N m", "amplitude": "N m", "limit": "N m", "k": ""}
-CMAP = "RdYlGn"
+CMAP = "cividis"          # colour-blind safe and perceptually uniform, dark blue (0 %) to yellow (100 %)
 MAX_WIDTH_IN = 30.0
 CELL_IN = 0.42            # width of one magnitude cell
-JOINT_IN = 0.32           # height of one joint row
+JOINT_IN = 0.4            # height of one joint row (the rate and, below it, the runs)
 MAX_COLUMNS = 12          # magnitudes of one kind drawn one by one; more are pooled into BINS bins
 BINS = 10
 
@@ -37,8 +39,15 @@ def _safe(text) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "-", str(text)).strip("-") or "none"
 
 
+def _order(v):
+    """Sort key: None last, tuples element by element (an axis null in some runs: a component's field)."""
+    if isinstance(v, tuple):
+        return tuple(_order(x) for x in v)
+    return (1,) if v is None else (0, v)
+
+
 def _sorted(values):
-    return sorted(set(values), key=lambda v: (1,) if v is None else (0, v))
+    return sorted(set(values), key=_order)
 
 
 def _extras(summary: dict) -> list[str]:
@@ -48,13 +57,14 @@ def _extras(summary: dict) -> list[str]:
 
 def figure_plan(summary: dict) -> list[tuple[str, dict]]:
     """(file name, selection {axis: value}) of each figure, in order: recovery_<base>_<observer>.png,
-    with _<axis>-<value> for each further varied axis; names made file-safe and unique."""
+    with _<axis>-<value> for each further varied axis (none where the runs leave it null: a component's
+    field in the runs of another); names made file-safe and unique."""
     axes = ["base", "observer", *_extras(summary)]
     keys = _sorted(tuple(c["key"].get(a) for a in axes) for c in summary["cells"])
     out, used = [], set()
     for k in keys:
         stem = "_".join(["recovery", _safe(k[0]), _safe(k[1]), *(f"{_safe(a)}-{_safe(v)}" for a, v in
-                                                                  zip(axes[2:], k[2:]))])
+                                                                  zip(axes[2:], k[2:]) if v is not None)])
         name, n = f"{stem}.png", 1
         while name in used:
             n += 1
@@ -139,33 +149,37 @@ def plot_recovery(summary: dict, path, base, observer=None, where: dict | None =
     image = None
 
     def pooled(ctl, kind, members, joint):
-        """Recovery rate of the cells (ctl, kind, member, joint) together; None without runs."""
+        """(recovery rate, runs) of the cells (ctl, kind, member, joint) together; (None, 0) without runs."""
         found = [by.get((ctl, kind, m, joint) if kind is not None else (ctl, m, None, joint)) for m in members]
         k = sum(c["recovery"]["successes"] for c in found if c is not None)
         n = sum(c["recovery"]["n"] for c in found if c is not None)
-        return k / n if n else None
+        return (k / n if n else None), n
 
     try:
         for i, (kind, cols, binned) in enumerate(rows):
             for j, ctl in enumerate(controllers):
                 ax = axes[i, j]
                 grid = np.full((len(joints), len(cols)), np.nan)
+                runs = np.zeros((len(joints), len(cols)), dtype=int)
                 spans = []
                 for x, (_, members) in enumerate(cols):
                     for y, joint in enumerate(joints):
-                        v = pooled(ctl, kind, members, joint)
+                        v, runs[y, x] = pooled(ctl, kind, members, joint)
                         grid[y, x] = np.nan if v is None else v
-                    v = pooled(ctl, kind, members, None) if kind is None else None
+                    v, n = pooled(ctl, kind, members, None) if kind is None else (None, 0)
                     if v is not None and np.all(np.isnan(grid[:, x])):      # a kind without a joint (none)
-                        grid[:, x] = v
+                        grid[:, x], runs[:, x] = v, n
                         spans.append(x)
                 image = ax.imshow(grid, cmap=cmap, vmin=0.0, vmax=1.0, aspect="auto", interpolation="nearest")
                 for x in range(len(cols)):
                     for y in ([(len(joints) - 1) / 2.0] if x in spans else range(len(joints))):
                         v = grid[int(y), x]
                         if np.isfinite(v):
-                            ax.text(x, y, f"{100.0 * v:.0f}", ha="center", va="center", fontsize=size,
-                                    color=_text_colour(cmap(v)))
+                            ink = _text_colour(cmap(v))
+                            ax.text(x, y - 0.12, f"{100.0 * v:.0f}", ha="center", va="center", fontsize=size,
+                                    color=ink)
+                            ax.text(x, y + 0.24, f"n={runs[int(y), x]}", ha="center", va="center",
+                                    fontsize=size - 1, color=ink)
                 for y, joint in enumerate(joints):
                     m = boxes.get((ctl, kind, joint)) if kind is not None else None
                     at = [x for x, (_, members) in enumerate(cols) if m in members]
@@ -191,10 +205,11 @@ def plot_recovery(summary: dict, path, base, observer=None, where: dict | None =
         bar = fig.colorbar(image, ax=axes, shrink=min(1.0, 4.0 / height + 0.3), pad=0.01)
         bar.set_ticks([0.0, 0.25, 0.5, 0.75, 1.0], labels=["0", "25", "50", "75", "100"])
         bar.set_label("runs recovered [%]")
-        what = ", ".join([f"observer {observer}", *(f"{a} = {v}" for a, v in where.items())])
-        fig.suptitle(f"Recovery over fault magnitude × joint: {base}, {what}\n"
-                     f"box: the envelope (most severe magnitude recovered in ≥ {100 * level:g} % of its runs, "
-                     f"with every milder one); grey: not run", fontsize=10)
+        what = ", ".join([f"observer {observer}", *(f"{a} = {v}" for a, v in where.items() if v is not None)])
+        legend = (f"box: the envelope (most severe magnitude recovered in ≥ {100 * level:g} % of its runs, with every "
+                  "milder one); in a cell: % recovered, n = its runs; grey: not run")
+        fig.suptitle("\n".join([f"Recovery over fault magnitude × joint: {base}, {what}",
+                                *textwrap.wrap(legend, int(width * 72 / (10 * 0.55)))]), fontsize=10)
         path = Path(path)
         with replacing(path) as tmp:
             fig.savefig(tmp, dpi=DPI)

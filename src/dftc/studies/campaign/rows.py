@@ -10,6 +10,7 @@ import numpy as np
 from dftc.analysis import fdi, tallies
 from dftc.analysis.metrics import max_abs, run_metrics, t_end
 from dftc.studies.robustness import faulty_joint
+from dftc.studies.campaign import nulls
 from dftc.studies.campaign.columns import JOINT, RUN
 
 # metrics.json's per-joint keys that a joints row names otherwise (the run's own columns hold these names)
@@ -41,7 +42,8 @@ def _empty(keys) -> dict:
 def error_rows(axes: dict, run_id: int, chunk: int, name: str, n_joints: int, message: str) -> tuple[dict, list]:
     """The rows of a run whose scenario could not be built."""
     run = {**axes, **_empty(RUN), "run_id": run_id, "chunk": chunk, "scenario": name, "n_joints": n_joints,
-           "error": message, "completed": False, "recovered": False}
+           "error": message, "completed": False, "recovered": False,
+           "estimate_nrmse_null": nulls.NOT_BUILT, "recovery_error_null": nulls.NOT_BUILT}
     return run, [{**run, **_empty(JOINT), "joint": j + 1} for j in range(n_joints)]
 
 
@@ -68,6 +70,13 @@ def measure(axes: dict, run_id: int, chunk: int, sc, trace, thresholds, why: str
            "recovery_from": float(start),
            "recovery_error": None if any(e is None for e in errs) else max(errs),
            "recovered": bool(trace.completed and all(ok for _, ok in rec))}
+    end, post = run["t_end"], m["windows"][fj - 1]["post"][0] if fj else None
+    onset = m["joints"][fj - 1]["fault_onset"] if fj else None
+    run["estimate_nrmse_null"] = nulls.estimate(run["estimate_nrmse"], fj, run["completed"], post, end,
+                                                trace.duration, onset)
+    fault_onset = axes.get("fault_onset")
+    run["recovery_error_null"] = nulls.recovery(run["recovery_error"], run["completed"], float(start), end,
+                                                trace.duration, fault_onset, start - (fault_onset or 0.0))
     if det is not None and fj is not None:
         delay = det["joints"][fj - 1]["detection_delay"]
         run.update(detected=delay is not None, isolated_correctly=det["isolated_joint"] == fj, detection_delay=delay)

@@ -12,8 +12,8 @@ from pathlib import Path
 from dftc.io import realism
 from dftc.studies.regimes import controllers, observers
 from dftc.io.scenario import SHIPPED, Scenario, load as load_scenario, name_or_file, packaged, read_toml, shipped
-from dftc.io.schema import (LEVEL_ALIASES, MAX_SEED, REGIMES, ScenarioError, check_tree, integer,
-    name as check_name, num, show, text)
+from dftc.io.schema import (LEVEL_ALIASES, MAX_SEED, REGIMES, TOP as SCENARIO_TOP, ScenarioError, check_tree,
+    choice, integer, name as check_name, near, num, show, text)
 
 from dftc.studies.campaign.expand import _base_controller, check_runs, count
 from dftc.studies.campaign.model import (  # noqa: F401  (the campaign's data, re-exported)
@@ -89,12 +89,25 @@ def _axis(where: str, v, check, continuous: bool, integers: bool = False) -> Axi
     raise ScenarioError(f"{where}: expected {what}, got {show(v)}")
 
 
-def _choice(options):
-    def check(path, v):
-        if not isinstance(v, str) or v not in options:
-            raise ScenarioError(f"{path}: must be one of {', '.join(map(repr, options))}, got {show(v)}")
-        return v
-    return check
+def _choice(options, plugins: bool = False):
+    return choice(*options, plugins=plugins)
+
+
+def _unknown(where: str, key: str, allowed, what: str = "key") -> ScenarioError:
+    """'where.key: unknown key (did you mean ...?); allowed: ...' naming the campaign's own keys."""
+    return ScenarioError(f"{where + '.' if where else ''}{key}: unknown {what}{near(key, allowed)}; "
+                         f"allowed: {', '.join(allowed)}")
+
+
+def _scenario_path(where: str, path: str, extra=()) -> None:
+    """A dotted path must start at a scenario table (a typo of an axis or a table is named as such)."""
+    head = re.split(r"[.\[]", path, maxsplit=1)[0]
+    if head not in SCENARIO_TOP:
+        tables = ", ".join(sorted(SCENARIO_TOP - set(RESERVED)))
+        axes = f"the axes {', '.join(extra)}, or " if extra else ""
+        raise ScenarioError(f"{where}.{path}: unknown {'axis' if extra else 'scenario field'}"
+                            f"{near(head, (*extra, *sorted(SCENARIO_TOP)))}; allowed: {axes}a scenario field's "
+                            f"dotted path starting at {tables}")
 
 
 def _joint(path, v):
@@ -123,7 +136,8 @@ def _is_sampler(path, v) -> bool:
 def _axes(data, random: bool) -> tuple[dict, tuple]:
     if not isinstance(data, dict):
         raise ScenarioError(f"axes: expected a table, got {show(data)}")
-    checks = {"controller": _choice(controllers()), "observer": _choice((*observers(), *LEVEL_ALIASES)), "regime": _choice(REGIMES),
+    checks = {"controller": _choice(controllers(), True), "observer": _choice((*observers(), *LEVEL_ALIASES), True),
+              "regime": _choice(REGIMES),
               "gains": _choice(GAINS),
               "preset": _choice(realism.PRESETS_NAMES), "seed": integer(0, MAX_SEED),
               "fault_kind": _choice(FAULT_KINDS), "fault_joint": _joint, "fault_onset": num(0.0, 3600.0)}
@@ -141,6 +155,7 @@ def _axes(data, random: bool) -> tuple[dict, tuple]:
         else:
             axes[k] = _axis(where, v, checks[k], False, integers=k in ("seed", "fault_joint"))
     for path, v in _flatten("axes", rest, _is_sampler).items():
+        _scenario_path("axes", path, STANDARD)
         if path in RESERVED or path.startswith("faults"):
             raise ScenarioError(f"axes.{path}: set by {RESERVED.get(path, 'the fault axes')}; use that axis")
         axes[path] = _axis(f"axes.{path}", v, _scalar, random, integers=True)
@@ -162,7 +177,7 @@ def _magnitudes(v, random: bool) -> dict:
         for kind, x in v.items():
             if kind not in MAGNITUDE:
                 raise ScenarioError(f"axes.fault_magnitude.{kind}: a kind with a magnitude is one of "
-                                    f"{', '.join(MAGNITUDE)}")
+                                    f"{', '.join(MAGNITUDE)}{near(kind, MAGNITUDE)}")
             out[kind] = _axis(f"axes.fault_magnitude.{kind}", x, _number, random)
         return out
     a = _axis("axes.fault_magnitude", v, _number, random)
@@ -176,7 +191,7 @@ def _table(where: str, data, spec: dict) -> dict:
         raise ScenarioError(f"{where}: expected a table, got {show(data)}")
     for k in data:
         if k not in spec:
-            raise ScenarioError(f"{where}.{k}: unknown key (allowed: {', '.join(spec)})")
+            raise _unknown(where, k, tuple(spec))
     return {k: check(f"{where}.{k}", data[k]) if k in data else default for k, (check, default) in spec.items()}
 
 
@@ -188,14 +203,17 @@ def _fault_parameters(data) -> dict:
     out = {k: dict(v) for k, v in FAULT_DEFAULTS.items()}
     for kind, params in data.items():
         if kind not in MAGNITUDE:
-            raise ScenarioError(f"fault_parameters.{kind}: must be one of {', '.join(MAGNITUDE)}")
+            raise ScenarioError(f"fault_parameters.{kind}: must be one of {', '.join(MAGNITUDE)}"
+                                f"{near(kind, MAGNITUDE)}")
         if not isinstance(params, dict):
             raise ScenarioError(f"fault_parameters.{kind}: expected a table, got {show(params)}")
         keys = {k for k in KIND_KEYS[kind] if k != MAGNITUDE[kind]}
         for k, x in params.items():
             if k not in keys:
-                allowed = ", ".join(sorted(keys)) or "none (its magnitude is the axis)"
-                raise ScenarioError(f"fault_parameters.{kind}.{k}: unknown (allowed: {allowed})")
+                if not keys:
+                    raise ScenarioError(f"fault_parameters.{kind}.{k}: unknown; allowed: none (its magnitude is "
+                                        "the axis)")
+                raise _unknown(f"fault_parameters.{kind}", k, sorted(keys), "parameter")
             out.setdefault(kind, {})[k] = KIND_KEYS[kind][k][0](f"fault_parameters.{kind}.{k}", x)
     return out
 
@@ -251,7 +269,7 @@ def from_dict(raw: dict, source: str = "<dict>") -> Campaign:
     check_tree(raw, what="campaign", field_keys=False)
     for k in raw:
         if k not in TOP:
-            raise ScenarioError(f"{k}: unknown top-level key (allowed: {', '.join(sorted(TOP))})")
+            raise _unknown("", k, sorted(TOP), "top-level key")
     if "name" not in raw:
         raise ScenarioError("name: required field is missing")
     name = check_name("name", raw["name"])
@@ -278,6 +296,7 @@ def from_dict(raw: dict, source: str = "<dict>") -> Campaign:
     scenarios = {b: _base(b, f"bases[{i}]", source) for i, b in enumerate(bases_raw)}
     sets = _flatten("set", raw.get("set", {}), lambda p, v: False)
     for path in sets:
+        _scenario_path("set", path)
         if path in RESERVED or path.startswith("faults"):
             raise ScenarioError(f"set.{path}: set by {RESERVED.get(path, 'the fault axes')}; use that axis")
     axes, paths = _axes(raw.get("axes", {}), random)

@@ -26,7 +26,7 @@ from dftc.io.atomic import replacing, write_text
 from dftc.io.schema import ScenarioError
 from dftc.io.textio import show
 
-FORMAT = 2        # of the parts' rows: a part of another format is run again (raise it when rows change)
+FORMAT = 3        # of the parts' rows: a part of another format is run again (raise it when rows change)
 PARTS = ("runs", "joints", "timing")
 RESULTS = (*PARTS, "traces", "summary.json", "report.md", "figures")
 

@@ -13,7 +13,8 @@ of runs (``rates``):
   exact Poisson interval (robustness.poisson_interval); and the same over the fault-free runs alone
   (``false_alarms_fault_free``: fault kind none), the rate of healthy operation;
 * median and 90th percentile: detection delay (detected runs), fault-estimate NRMSE (completed
-  faulty runs), recovery error (completed runs).
+  faulty runs), recovery error (completed runs); ``null``: why the last two are null where they
+  are (nulls.py: {reason: runs}), of ``measured`` runs.
 
 ``variants``: per base x controller x observer (x every other varied axis but the seed), the rates of
 its faulty runs (every kind, magnitude and joint together), and ``fault_free`` the rates of its
@@ -32,6 +33,7 @@ from fractions import Fraction
 import numpy as np
 
 from dftc.studies.robustness import poisson_interval, quantiles
+from dftc.studies.campaign import nulls
 from dftc.studies.campaign.model import FAULT_AXES
 
 Z95 = 1.959963984540054             # the 0.975 quantile of the standard normal
@@ -102,6 +104,10 @@ def rates(runs: list[dict]) -> dict:
         "detection_delay": quantiles(r.get("detection_delay") for r in detected),
         "estimate_nrmse": quantiles(r.get("estimate_nrmse") for r in completed if _faulty(r)),
         "recovery_error": quantiles(r.get("recovery_error") for r in completed),
+        # why those values are null where they are: {reason: runs}, over the same runs as the quantiles
+        "null": {"estimate_nrmse": nulls.tally([r for r in completed if _faulty(r)], "estimate_nrmse"),
+                 "recovery_error": nulls.tally(completed, "recovery_error")},
+        "measured": {"estimate_nrmse": sum(1 for r in completed if _faulty(r)), "recovery_error": len(completed)},
     }
 
 

@@ -114,6 +114,8 @@ def run_tune(tune, out, source_text: str | None = None, scheduler=None, workers:
     summary with "wall_s", "evaluated" (trials run now) and "resumed" (trials found done)."""
     from dftc.studies.tune.report import write_outputs
     t0 = time.perf_counter()
+    from dftc.engine.probe import check_registered
+    check_registered()           # a user step that does not compile stops here, not in the workers
     if source_text is None and Path(tune.source).is_file():
         source_text = Path(tune.source).read_text(encoding="utf-8")
     store = TuneStore(out)
