@@ -1,14 +1,14 @@
 """User components in the compiled loop, against built-ins of similar work (``make bench``).
 
-Run in a process of its own (registering components gives that process its own compiled loop):
+Run in a process of its own (the loop calls user components through its slots, engine/slots.py):
 configuration A, 20 s at dt = control period = 1e-4 s, no fault, best of ``repeat``, interleaved:
 
 * super_twisting + disturbance_observer (examples/) against smc + torque_sensor: a sliding-mode
   law on the local model with one state, and a one-state observer that runs beside the DSMO, in
   each pair;
 * dftc + local (the paper's scheme) in this process, where the loop also serves the three user
-  components, against the same in a process with the built-ins alone: what the extra dispatch
-  branches cost the built-ins.
+  components, against the same in a process with the built-ins alone: what the slots cost the
+  built-ins.
 
 ``user_component_first_run_s``: the edit-run loop. examples/super_twisting.py with one line added
 (a new source, so nothing of it is cached) run on paper_config_a with ``dftc --plugin FILE run``

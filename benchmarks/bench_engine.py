@@ -479,7 +479,7 @@ GOALS = [("numpy_over_dftc_paired_median", ">=", 200.0), ("dftc_over_mujoco_eule
          ("modular_6dof_real_time_factor", ">=", 40.0),
          ("realism_over_ideal_config_b_paired_median", "<=", 1.25),
          ("realism_over_ideal_config_a_chain_paired_median", "<=", 1.25),
-         ("campaign_over_simulate_many", ">=", 0.85), ("user_component_step_ratio", "<=", 1.2),
+         ("campaign_over_simulate_many", ">=", 0.85), ("user_component_step_ratio", "<=", 1.1),
          ("registered_components_cost_ratio", "<=", 1.05), ("user_component_first_run_s", "<=", 15.0)]
 
 
@@ -617,7 +617,8 @@ def readme_block(r: dict) -> str:
         f"sizes meets {r['campaign_s_fixed_2workers']:.2f} s at no runs), and 1 worker takes "
         f"{r['campaign_2workers_speedup']:.2f} × "
         f"as long as 2; starting the LocalCluster takes {r['campaign_cluster_start_s']:.1f} s;",
-        f"- user components compile into the same loop: examples/super_twisting.py + disturbance_observer.py run "
+        f"- user components run through the loop's slots, each step compiled apart (engine/slots.py): "
+        f"examples/super_twisting.py + disturbance_observer.py run "
         f"at {r['user_components_us_per_step']:.2f} µs per step against {r['builtin_smc_torque_sensor_us_per_step']:.2f} "
         f"for the built-in smc + torque_sensor ({r['user_component_step_ratio']:.2f} ×, `user_component_step_ratio`); "
         f"with them registered, dftc itself runs at {r['dftc_with_user_components_us_per_step']:.2f} against "

@@ -14,7 +14,7 @@ from numba import njit
 
 from dftc.io import scenario
 from dftc.engine import sim
-from dftc.engine.generate import specialize
+from dftc.engine.generate import loops, specialize
 from dftc.engine.inputs import JointInputs
 from dftc.engine.joint import bases_of, joint_step  # noqa: F401  (what _replay calls)
 from dftc.engine.joint_module import JointModule
@@ -23,12 +23,12 @@ from window import repeat_within
 
 
 @njit(cache=True, _nrt=False)      # as in the engine's loop (engine/loop.py): no reference counting
-def _replay(p, x, q, dq, qd, dqd, ddqd, networks, scratch, Ts, u):
+def _replay(p, x, q, dq, qd, dqd, ddqd, networks, scratch, Ts, u, sl):
     u_then = 0.0           # the command held while each sample was measured (no sensor delay)
     bases = bases_of(networks, scratch)
     for k in range(q.shape[0]):
         u[k] = joint_step(p, x, JointInputs(q[k], dq[k], qd[k], dqd[k], ddqd[k], 0.0, 0.0, 0.0, u_then, np.nan),
-                          networks, bases, Ts)
+                          networks, bases, Ts, sl)
         u_then = u[k]
 
 
@@ -57,7 +57,8 @@ def measure(duration: float = 2.0, joint: int = 0, repeat: int = 3, seconds: flo
     def one():
         x = sim.initial_states(b)[joint].copy()
         t0 = time.perf_counter()
-        replay(b.params[joint], x, q, dq, qd, dqd, ddqd, arrays, np.zeros(nets.scratch_width), Ts, u)
+        replay(b.params[joint], x, q, dq, qd, dqd, ddqd, arrays, np.zeros(nets.scratch_width), Ts, u,
+               loops().slots(nets.sizes))
         return time.perf_counter() - t0
     one()                                # compiles or loads from the cache
     best_c = min(repeat_within(one, seconds, at_least=repeat))

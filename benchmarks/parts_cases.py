@@ -113,7 +113,7 @@ class Case:
         if first < N:
             frac = max(0.0, 1.0 - onset_k.max() / b.n_steps)
             parts.append(Part("faults", None, compiled(_faults_loop), lambda k, P: (
-                b.faults.compiled(dt), steps[first:first + k], rows("t", k, first), rows("q", k, first),
+                b.faults.compiled(dt, loops().fault_slots), steps[first:first + k], rows("t", k, first), rows("q", k, first),
                 rows("dq", k, first), rows("u", k, first), np.zeros((3, n)), P), N - first, faults_count(b)))
         parts.append(Part("references", None, compiled(_references_loop), lambda k, P: (
             terms, counts, offsets, rows("t", k), np.zeros((min(k, N), n, 3)), P), N, references_count(b)))
@@ -152,7 +152,8 @@ class Case:
                 p, x0[i].copy(), nets, np.zeros(width), *s(k, ("q", "dq", "qd", "dqd", "ddqd", "u", "fa_hat")),
                 _blocks(lay, ctrl, sizes), Ts, P), N, None if cc is None else base + cc))
             parts.append(Part("joint_step", i, compiled(_joint_step_loop), lambda k, P, s=signals, p=p, i=i: (
-                p, x0[i].copy(), nets, np.zeros(width), *s(k, ("q", "dq", "qd", "dqd", "ddqd")), Ts, P), N, whole))
+                p, x0[i].copy(), nets, np.zeros(width), *s(k, ("q", "dq", "qd", "dqd", "ddqd")), Ts, P,
+                loops().slots(sizes)), N, whole))
         local = local_array(b.local)
         fixed = tuple(np.ascontiguousarray(sig[k][0]) for k in ("u", "u", "held", "tau", "tau", "u")) + (
             np.full(n, np.nan),)

@@ -150,14 +150,14 @@ def _controller_loop(p, x, networks, scratch, q, dq, qd, dqd, ddqd, u, fa_hat, b
 
 
 @njit
-def _joint_step_loop(p, x, networks, scratch, q, dq, qd, dqd, ddqd, Ts, passes):
+def _joint_step_loop(p, x, networks, scratch, q, dq, qd, dqd, ddqd, Ts, passes, sl):
     b = bases_of(networks, scratch)
     acc = 0.0
     for _ in range(passes):
         u = 0.0
         for k in range(q.shape[0]):
             u = joint_step(p, x, JointInputs(q[k], dq[k], qd[k], dqd[k], ddqd[k], np.nan, 0.0, 0.0, u, np.nan),
-                           networks, b, Ts)
+                           networks, b, Ts, sl)
             acc += u
     return acc
 

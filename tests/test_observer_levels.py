@@ -171,7 +171,7 @@ def test_sensed_torque_is_the_link_side_inverse_dynamics():
     model = to_pinocchio(b.plant.chain)
     model.armature = np.zeros(b.plant.n)        # the link side: no rotor
     data = model.createData()
-    faults = FaultTable.from_scenario(sc.faults, sc.programs).compiled(sc.simulation["dt"])
+    faults = FaultTable.from_scenario(sc.faults, sc.programs).compiled(sc.simulation["dt"], loops().fault_slots)
     work, n = b.plant.workspace(), b.plant.n
     rng = np.random.default_rng(11)
     for _ in range(10):

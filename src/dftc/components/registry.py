@@ -287,23 +287,26 @@ def _source_of(fn) -> bytes:
         return fn.__code__.co_code
 
 
-def key() -> str:
+def key(builtin_only: bool = False) -> str:
     """A hash of what the compiled loop depends on in the registry: every user component's
     declaration and the source of the files that define its steps (the built-ins are covered by
-    the engine's cache folder, dftc/_cache.py). Computed once per registered set."""
+    the engine's cache folder, dftc/_cache.py); ``builtin_only``: of the built-ins' declarations
+    alone (the loop that calls user components through slots). Computed once per registered set."""
     load_environment()
     state = tuple((k, tuple(v.items())) for k, v in _registry.items())   # the objects: held, compared by identity
-    if state not in _keys:
-        _keys[state] = _key()
-    return _keys[state]
+    if (state, builtin_only) not in _keys:
+        _keys[state, builtin_only] = _key(builtin_only)
+    return _keys[state, builtin_only]
 
 
 _keys: dict = {}
 
 
-def _key() -> str:
+def _key(builtin_only: bool = False) -> str:
     h = hashlib.sha256()
     for c in components():
+        if builtin_only and not c.builtin:
+            continue
         h.update(f"{c.kind}:{c.name}:{c.columns}:{c.states}:{c.weights}:{c.beside}:{c.acts_on}:"
                  f"{c.centre}:{c.needs_torque_sensor}:{c.records}:{c.initial}".encode())
         if not c.builtin:

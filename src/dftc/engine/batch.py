@@ -104,15 +104,16 @@ def simulate_many(scenarios: list[Scenario], threads: int | None = None, watch: 
     rec_t, rec = record_buffers(b0, runs=(B,))
     tallies = [tally_inputs(b, w, every) for b, w in zip(built, watch)]
     out = np.zeros((B, 4), dtype=np.int64)
-    run_loop = loops().run_loop
+    made = loops()
+    run_loop = made.run_loop
 
     def run(r: int) -> None:      # the compiled loop releases the GIL: the runs go side by side on threads
-        out[r] = run_loop(*run_inputs(built[r], initial_states(built[r]), every, rec_t[r], rec[r], tallies[r]))
+        out[r] = run_loop(*run_inputs(made, built[r], initial_states(built[r]), every, rec_t[r], rec[r], tallies[r]))
 
     # a zero-step call compiles (or loads from the disk cache) outside the timing
     with compiling(engine_kind(b0)):
-        run_loop(*run_inputs(b0, initial_states(b0), every, rec_t[0, :0], rec[0, :, :0], tally_inputs(b0, None, every),
-                             n_steps=0))
+        run_loop(*run_inputs(made, b0, initial_states(b0), every, rec_t[0, :0], rec[0, :, :0],
+                             tally_inputs(b0, None, every), n_steps=0))
     t0 = time.perf_counter()
     workers = min(B, threads or numba.config.NUMBA_NUM_THREADS)
     if workers == 1:

@@ -211,7 +211,18 @@ def stop_message(b: Built, rec_t, rec, got: int, steps: int, status: int, j: int
                 state += f" (also out of bounds: joint{'s' if len(others) > 1 else ''} {', '.join(others[:8])}{more})"
     last = f", the last at t = {rec_t[got - 1]:.10g} s" if got else ""
     return (f"diverged at t = {steps * b.scenario.simulation['dt']:.10g} s on joint {j + 1} ({why_}); {state}; "
-            f"the trace keeps the {got} samples before it{last}")
+            f"the trace keeps the {got} samples before it{last}{_user_hint(b.scenario)}")
+
+
+def _user_hint(sc: Scenario) -> str:
+    """Where the run used user components: a step of theirs that raises gives NaN (engine/slots.py)."""
+    sc_kinds = [("controller", sc.controller["kind"]), ("observer", sc.observer["level"])]
+    sc_kinds += [("fault", f.get("kind", "expression")) for f in sc.faults]
+    users = sorted({name for kind, name in sc_kinds if not registry.get(kind, name).builtin})
+    if not users:
+        return ""
+    return (f" (user component{'s' if len(users) > 1 else ''} {', '.join(users)}: a step that raises, or returns NaN, "
+            "stops the run so; dftc --debug runs it uncompiled and shows the line)")
 
 
 def engine_kind(b: Built) -> str:

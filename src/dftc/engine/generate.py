@@ -2,20 +2,22 @@
 
 The loop's functions (engine/loop.py, joint.py, components/faults.py) call three
 dispatchers by name: ``observe``/``observe_update`` and ``control`` (a module's observer and
-controller by its code) and ``fault_torque`` (a fault by its kind). For the registered set, this
-module writes their source, one branch per component with the component's blocks as constant
-slices (engine/layout.py), and recompiles the loop's functions over them. A user component is
-thus inlined into the same loop as the built-ins, not called back per step.
+controller by its code) and ``fault_torque`` (a fault by its kind). This module writes their
+source, one branch per built-in component with the component's blocks as constant slices
+(engine/layout.py), and recompiles the loop's functions over them.
 
-The compiled loop is cached on disk under a name that carries the registry's key
-(registry.key()), so that every registered set keeps its own compiled code.
+User components are called through the loop's slots (engine/slots.py): each user step is compiled
+alone, and the loop, compiled once for the built-ins, is cached on disk under a name that carries
+the built-ins' key (registry.key(builtin_only=True)), whatever the user components. Where more user
+components of a kind are registered than the loop has slots, they are inlined into a loop compiled
+for that set, cached under the whole registry's key (registry.key()).
 """
 from __future__ import annotations
 
 # read by compiled code: the dispatch it writes is inlined into the loop
 
 import types
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -23,13 +25,15 @@ from numba import njit
 from dftc.components import registry
 from dftc.engine.probe import allocates as _allocates
 from dftc.engine.layout import Layout
+from dftc.engine import slots as S
+from dftc.engine.slots import SLOTS
 
 _SIG = "(p, x, s, m, b, kf, kg, kpo, kpc, Ts)"
 
 
 @dataclass(frozen=True)
 class Loops:
-    """The compiled functions for one registered set, and its module layout."""
+    """The compiled functions for one registered set, its module layout and its user components' slots."""
 
     key: str
     layout: Layout
@@ -39,20 +43,59 @@ class Loops:
     sensed_torques: object
     add_fault_torques: object
     source: str
+    slotted: bool             # the user components are called through slots (engine/slots.py)
+    observers: tuple          # every registered observer, in code order
+    functions: np.ndarray     # the slots' addresses: observe, update, control, SLOTS each (Slots.functions)
+    fault_slots: np.ndarray   # the user faults' (SLOTS,)
+    per_sizes: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def slots(self, sizes: dict) -> S.Slots:
+        """The run's Slots for networks of ``sizes`` (the user components' blocks in the rows)."""
+        key = tuple(sorted(sizes.items()))
+        if key not in self.per_sizes:
+            n = len(self.observers)
+            width = n if not self.slotted else n - len(self._users("observer")) + S.SLOTS
+            runs = np.zeros((width, width), dtype=np.int64)
+            index = {c.name: i for i, c in enumerate(self.observers)}
+            for i, c in enumerate(self.observers):
+                runs[i, i] = 1
+                for other in c.beside:
+                    runs[i, index[other]] = 1
+            blocks = np.zeros((2 * S.SLOTS, S.BLOCK), dtype=np.int64)
+            if self.slotted:
+                for row0, kind in ((0, "observer"), (S.SLOTS, "controller")):
+                    for j, c in enumerate(self._users(kind)):
+                        blocks[row0 + j] = self.layout.blocks(kind, c.name, sizes)
+            self.per_sizes[key] = S.Slots(blocks, runs, int(self.layout.weight_start), self.functions)
+        return self.per_sizes[key]
+
+    def _users(self, kind: str) -> list:
+        return [c for c in self.layout.components if c.kind == kind and not c.builtin]
 
 
-def _slices(lay: Layout, c) -> str:
+
+def _slices(lay: Layout, c, ws: str | None = None) -> str:
     p0, p1 = lay.params[c.kind, c.name]
     s0, s1 = lay.states[c.kind, c.name]
-    return (f"p[{p0}:{p1}], x[{s0}:{s1}], x[{lay.weight_offset(c.kind, c.name)}:"
-            f"{lay.weight_end(c.kind, c.name)}]")
+    return (f"p[{p0}:{p1}], x[{s0}:{s1}], x[{lay.weight_offset(c.kind, c.name, ws)}:"
+            f"{lay.weight_end(c.kind, c.name, ws)}]")
 
 
-def dispatch_source(lay: Layout, faults) -> tuple[str, dict]:
-    """The dispatchers' source and the names it reads (each component's step functions)."""
-    names = {"np": np}
+def _slot_slices(row: int) -> str:
+    """A slot's blocks, read from the run's Slots.blocks row."""
+    return ", ".join(f"{a}[sl.blocks[{row}, {2 * k}]:sl.blocks[{row}, {2 * k + 1}]]"
+                     for k, a in enumerate(("p", "x", "x")))
+
+
+def dispatch_source(lay: Layout, faults, slotted: bool = False) -> tuple[str, dict]:
+    """The dispatchers' source and the names it reads (each component's step functions). With
+    ``slotted``, ``lay`` and ``faults`` hold the built-ins only: the user components are called
+    through the run's slots (engine/slots.py), and which observers run at a code is the run's data."""
+    names = {"np": np, "call_step": S.call_step, "call_update": S.call_update, "call_fault": S.call_fault,
+             "step_at": S.step_at, "update_at": S.update_at, "fault_at": S.fault_at}
     obs = [c for c in lay.components if c.kind == "observer"]
     ctrl = [c for c in lay.components if c.kind == "controller"]
+    ws = "sl.weight_start" if slotted else None
 
     def fn(c, which):
         key = f"{c.kind}_{c.name}_{which}"
@@ -66,38 +109,61 @@ def dispatch_source(lay: Layout, faults) -> tuple[str, dict]:
         for other in c.beside:
             runs[other].append(i)
 
-    def when(c):
-        return " or ".join(f"code == {i}" for i in sorted(runs[c.name]))
+    def when(c, i):
+        if slotted:
+            return f"sl.runs[code, {i}] != 0"
+        return " or ".join(f"code == {k}" for k in sorted(runs[c.name]))
 
-    lines = [f"def observe(code, {_SIG[1:]}:", "    out = np.nan"]
+    def alone(c, i):
+        return not slotted and runs[c.name] == [i]
+
+    lines = [f"def observe(code, {_SIG[1:-1]}, sl):", "    out = np.nan"]
     for i, c in enumerate(obs):
-        lines.append(f"    if {when(c)}:")
-        if runs[c.name] == [i]:
-            lines.append(f"        out = {fn(c, 'step')}({_slices(lay, c)}, s, m, b, Ts)")
+        lines.append(f"    if {when(c, i)}:")
+        if alone(c, i):
+            lines.append(f"        out = {fn(c, 'step')}({_slices(lay, c, ws)}, s, m, b, Ts)")
             continue
-        lines.append(f"        v = {fn(c, 'step')}({_slices(lay, c)}, s, m, b, Ts)")
+        lines.append(f"        v = {fn(c, 'step')}({_slices(lay, c, ws)}, s, m, b, Ts)")
         lines.append(f"        if code == {i}:")
         lines.append("            out = v")
+    if slotted:
+        for j in range(SLOTS):
+            lines.append(f"    if sl.runs[code, {len(obs) + j}] != 0:")
+            lines.append(f"        v = call_step(step_at(sl.functions[{S.OBSERVE + j}]), {_slot_slices(j)}, s, m, b, Ts)")
+            lines.append(f"        if code == {len(obs) + j}:")
+            lines.append("            out = v")
     lines.append("    return out")
     lines.append("")
-    lines.append("def observe_update(code, p, x, s, m, b, u, kf, kg, kpo, kpc, Ts):")
-    updates = [c for c in obs if c.update is not None]
-    for c in updates:
-        lines.append(f"    if {when(c)}:")
-        lines.append(f"        {fn(c, 'update')}({_slices(lay, c)}, s, m, b, u, Ts)")
-    if not updates:
-        lines.append("    pass")
+    lines.append("def observe_update(code, p, x, s, m, b, u, kf, kg, kpo, kpc, Ts, sl):")
+    lines.append("    failed = 0.0")
+    updates = [(i, c) for i, c in enumerate(obs) if c.update is not None]
+    for i, c in updates:
+        lines.append(f"    if {when(c, i)}:")
+        lines.append(f"        {fn(c, 'update')}({_slices(lay, c, ws)}, s, m, b, u, Ts)")
+    if slotted:
+        for j in range(SLOTS):
+            lines.append(f"    if sl.runs[code, {len(obs) + j}] != 0:")
+            lines.append(f"        failed += call_update(update_at(sl.functions[{S.UPDATE + j}]), {_slot_slices(j)}, s, m, b, u, Ts)")
+    lines.append("    return failed")
     lines.append("")
-    lines.append(f"def control(code, {_SIG[1:]}:")
+    lines.append(f"def control(code, {_SIG[1:-1]}, sl):")
     for i, c in enumerate(ctrl):
         lines.append(f"    {'if' if i == 0 else 'elif'} code == {i}:")
-        lines.append(f"        return {fn(c, 'step')}({_slices(lay, c)}, s, m, b, Ts)")
+        lines.append(f"        return {fn(c, 'step')}({_slices(lay, c, ws)}, s, m, b, Ts)")
+    if slotted:
+        for j in range(SLOTS):
+            lines.append(f"    elif code == {len(ctrl) + j}:")
+            lines.append(f"        return call_step(step_at(sl.functions[{S.CONTROL + j}]), {_slot_slices(SLOTS + j)}, s, m, b, Ts)")
     lines.append("    return np.nan")
     lines.append("")
-    lines.append("def fault_torque(kind, p, x, k, prog, t, s, q, dq, tau):")
+    lines.append("def fault_torque(kind, p, x, k, prog, t, s, q, dq, tau, faults):")
     for i, c in enumerate(faults):
         lines.append(f"    {'if' if i == 0 else 'elif'} kind == {i}:")
         lines.append(f"        return {fn(c, 'step')}(p, x, k, prog, t, s, q, dq, tau)")
+    if slotted:
+        for j in range(SLOTS):
+            lines.append(f"    elif kind == {len(faults) + j}:")
+            lines.append(f"        return call_fault(fault_at(faults[{S.FAULT_SLOT}][{j}]), p, x, k, prog, t, s, q, dq, tau)")
     lines.append("    return np.nan")
     return "\n".join(lines) + "\n", names
 
@@ -124,6 +190,11 @@ def recompile(dispatcher, replace: dict, tag: str | None, **override):
 _made: dict[str, Loops] = {}
 
 
+def _slotted(kinds: dict) -> bool:
+    """Whether every user component fits the cached loop's slots (else one is compiled for them)."""
+    return all(sum(1 for c in cs if not c.builtin) <= S.SLOTS for cs in kinds.values())
+
+
 def loops() -> Loops:
     """The compiled loop for the components registered now (made once per registered set)."""
     key = registry.key()
@@ -131,29 +202,46 @@ def loops() -> Loops:
         return _made[key]
     from dftc.components import faults as faults_mod
     from dftc.engine import joint, loop
-    modular = registry.components("observer") + registry.components("controller")
+    kinds = {k: registry.components(k) for k in ("observer", "controller", "fault")}
+    modular = kinds["observer"] + kinds["controller"]
     # the built-ins first, so that their columns (engine/layout.py names) do not move
     lay = Layout.of([c for c in modular if c.builtin] + [c for c in modular if not c.builtin])
-    src, names = dispatch_source(lay, registry.components("fault"))
+    # every user step is typed alone first, so that one that does not compile is refused in seconds;
+    # the probe also says whether it allocates (numba's reference counting)
+    counted = any([_allocates(c) for c in modular + kinds["fault"]])
+    slotted = _slotted(kinds)
+    if slotted:       # one loop for every set of user components: cached under the built-ins' key
+        src, names = dispatch_source(Layout.of([c for c in modular if c.builtin]),
+                                     [c for c in kinds["fault"] if c.builtin], slotted=True)
+        tag, counted = "s" + registry.key(builtin_only=True), False
+    else:
+        src, names = dispatch_source(lay, kinds["fault"])
+        tag = key
     space = dict(names)
-    exec(compile(src, f"<dftc dispatch {key}>", "exec"), space)   # our own generated text, no input
+    exec(compile(src, f"<dftc dispatch {tag}>", "exec"), space)   # our own generated text, no input
     inline = {"inline": "always"}
     d = {n: njit(**inline)(space[n]) for n in ("observe", "observe_update", "control")}
     d["fault_torque"] = njit(space["fault_torque"])     # called from every RK4 stage: compiled once
     add = recompile(faults_mod.add_fault_torques, {"fault_torque": d["fault_torque"]}, None)
     deriv = recompile(loop._derivative, {"add_fault_torques": add}, None)
-    sensed = recompile(loop.sensed_torques, {"_derivative": deriv}, key)
-    truth = recompile(loop.true_fault_torques, {"add_fault_torques": add}, key)
+    sensed = recompile(loop.sensed_torques, {"_derivative": deriv}, tag)
+    truth = recompile(loop.true_fault_torques, {"add_fault_torques": add}, tag)
     step = recompile(joint.joint_step, {"observe": d["observe"], "observe_update": d["observe_update"],
-                                          "control": d["control"]}, key)
-    # without numba's reference counting (about twice as fast) unless a component step needs it; every
-    # user step is typed alone first, so that one that does not compile is refused in seconds
-    counted = any([_allocates(c) for c in modular + registry.components("fault")])
-    packed = recompile(joint.joint_step_packed, {"joint_step": step}, key, _nrt=counted)
+                                          "control": d["control"]}, tag)
+    # without numba's reference counting (about twice as fast) unless an inlined component step needs it
+    packed = recompile(joint.joint_step_packed, {"joint_step": step}, tag, _nrt=counted)
     run = recompile(loop.run_loop, {"joint_step": step, "_derivative": deriv, "sensed_torques": sensed,
-                                    "true_fault_torques": truth}, key, _nrt=counted)
-    run = recompile(loop.run_borrowed, {"run_loop": run}, key)
-    made = Loops(key, lay, run, step, packed, sensed, add, src)
+                                    "true_fault_torques": truth}, tag, _nrt=counted)
+    run = recompile(loop.run_borrowed, {"run_loop": run}, tag)
+    users = {k: [c for c in cs if not c.builtin] for k, cs in kinds.items()}
+    if not slotted:
+        users = {k: [] for k in users}
+    functions = np.array(S.filled([S.slot(c, "step") for c in users["observer"]], "observer", "step")
+                         + S.filled([S.slot(c, "update") for c in users["observer"]], "observer", "update")
+                         + S.filled([S.slot(c, "step") for c in users["controller"]], "controller", "step"),
+                         dtype=np.int64)
+    faults = np.array(S.filled([S.slot(c, "step") for c in users["fault"]], "fault", "step"), dtype=np.int64)
+    made = Loops(key, lay, run, step, packed, sensed, add, src, slotted, tuple(kinds["observer"]), functions, faults)
     _made[key] = made
     return made
 

@@ -21,7 +21,8 @@ Arm = namedtuple("Arm", ("cf", "chain", "work", "friction", "local", "pickup"))
 # the modules' nominal model of the arm, which the centralized unit uses (engine/central.py)
 Model = namedtuple("Model", ("cf", "chain", "friction"))
 # one row per joint module: parameters, state, the RBF layouts, sensors and actuators, noise key
-Modules = namedtuple("Modules", ("params", "states", "networks", "hardware", "key"))
+# and the user components' slots (engine/slots.py Slots)
+Modules = namedtuple("Modules", ("params", "states", "networks", "hardware", "key", "slots"))
 # the time grid and the start: initial state, plant step, steps, steps per sample, samples per
 # recorded sample, the divergence limit
 Grid = namedtuple("Grid", ("q0", "dq0", "dt", "n_steps", "ctrl_every", "rec_every", "div_limit"))
@@ -43,17 +44,18 @@ def _own(compiled: tuple) -> tuple:
     return cf, None if chain is None else tuple(np.array(a) for a in chain)
 
 
-def run_inputs(b, states, every: int, rec_t, rec, tally, n_steps: int | None = None) -> tuple:
+def run_inputs(made, b, states, every: int, rec_t, rec, tally, n_steps: int | None = None) -> tuple:
     """The records ``run_loop`` takes for built scenario ``b`` (engine/build.py Built) with the
     modules' initial ``states``, recording into ``rec_t``, ``rec`` and tallying into ``tally``
-    (engine/watch.py); ``n_steps`` None: the scenario's own. Every array is this run's own or
+    (engine/watch.py), for the compiled loops ``made`` (engine/generate.py Loops: the user
+    components' slots); ``n_steps`` None: the scenario's own. Every array is this run's own or
     read-only: the loop borrows them."""
     cf, chain = _own(b.plant.compiled())
     mcf, mchain = _own(b.model.compiled())
     dt = b.scenario.simulation["dt"]
     return (Arm(cf, chain, b.plant.workspace(), np.array(b.plant.friction), local_array(b.local), b.pickup.copy()),
-            Model(mcf, mchain, np.array(b.model.friction)), b.faults.compiled(dt), b.trajectory,
-            Modules(b.params, states, b.networks.arrays(), b.hw, b.key),
+            Model(mcf, mchain, np.array(b.model.friction)), b.faults.compiled(dt, made.fault_slots), b.trajectory,
+            Modules(b.params, states, b.networks.arrays(), b.hw, b.key, made.slots(b.networks.sizes)),
             Grid(_vector(b.q0), _vector(b.dq0), float(dt), int(b.n_steps if n_steps is None else n_steps),
                  int(b.ctrl_every), int(every), float(b.scenario.simulation["divergence_limit"])),
             Record(rec_t, rec), tally)

@@ -22,10 +22,11 @@ from dftc.components.rbf import rbf_eval, rbf_eval_grid2
 from dftc.components.signals import Bases, JointSignals
 from dftc.engine import layout as L
 from dftc.engine.inputs import JointInputs
+from dftc.engine.slots import Slots
 
 
 @njit(cache=True)
-def observe(code, p, x, s, m, b, kf, kg, kpo, kpc, Ts):
+def observe(code, p, x, s, m, b, kf, kg, kpo, kpc, Ts, sl):
     """Replaced by the registered components' dispatch (engine/generate.py)."""
     raise RuntimeError("dftc: the module dispatch is compiled by dftc.engine.generate.loops()")
 
@@ -57,7 +58,7 @@ def fill_bases(networks, b, q, dq):
 
 
 @njit(cache=True, inline="always")
-def joint_step(p, x, inputs, networks, b, Ts):
+def joint_step(p, x, inputs, networks, b, Ts, sl):
     """One sample of joint i: fault estimate -> torque, limited to the module's torque limit ->
     observer update (the observer sees the torque actually commanded).
 
@@ -68,7 +69,8 @@ def joint_step(p, x, inputs, networks, b, Ts):
     A module whose sensors lag by d samples pairs each measurement with its own command of then:
     ``u_then`` is the command held while this sample's measurement was taken (d = 0: the last
     one), ``u_next`` the one the next measurement will answer (NaN for d = 0: the command issued
-    now). Returns the torque command u_i to hold until the next sample.
+    now). ``sl`` is the run's engine/slots.py Slots: the user components the dispatch calls through
+    slots. Returns the torque command u_i to hold until the next sample.
     """
     q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given, u_then, u_next = inputs
     fa_last = x[L.FA_HAT]
@@ -82,12 +84,13 @@ def joint_step(p, x, inputs, networks, b, Ts):
     f_nom = f_nominal(m, q, dq)
     s = JointSignals(q, dq, qd, dqd, ddqd, tau_s, fa_given, u_then, fa_last, np.nan, f_nom)
     obs = int(p[L.OBS_LEVEL])
-    fa_hat = observe(obs, p, x, s, m, b, kf, kg, kpo, kpc, Ts)
+    fa_hat = observe(obs, p, x, s, m, b, kf, kg, kpo, kpc, Ts, sl)
     sc = JointSignals(q, dq, qd, dqd, ddqd, tau_s, u_given, u_then, fa_last, fa_hat, f_nom)
-    u = control(int(p[L.CTRL_KIND]), p, x, sc, m, b, kf, kg, kpo, kpc, Ts)
+    u = control(int(p[L.CTRL_KIND]), p, x, sc, m, b, kf, kg, kpo, kpc, Ts, sl)
     u = min(max(u, -m[U_MAX]), m[U_MAX])   # the module's actuator limit (inf: none)
     so = JointSignals(q, dq, qd, dqd, ddqd, tau_s, fa_given, u_then, fa_last, fa_hat, f_nom)
-    observe_update(obs, p, x, so, m, b, u if u_next != u_next else u_next, kf, kg, kpo, kpc, Ts)
+    if observe_update(obs, p, x, so, m, b, u if u_next != u_next else u_next, kf, kg, kpo, kpc, Ts, sl) != 0.0:
+        u = np.nan       # a user observer's update that raised (engine/slots.py): the run stops here
     x[L.U] = u
     x[L.FA_HAT] = fa_hat
     return u
@@ -101,10 +104,11 @@ PK_LEN = 28
 
 
 @njit(cache=True, nogil=True)
-def joint_step_packed(buf, meta, q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given, Ts):
+def joint_step_packed(buf, meta, q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given, Ts, blocks, runs, weight_start,
+                      functions):
     """``joint_step`` for one module packed in ``buf`` (its parameter row, state row, RBF work rows
-    and networks, at the offsets ``meta`` gives; no sensor lag): what JointModule.step calls from
-    Python, where handing over two arrays costs far less than the records' twenty."""
+    and networks, at the offsets ``meta`` gives; no sensor lag), with the fields of its Slots: what
+    JointModule.step calls from Python, where handing over arrays costs far less than records."""
     p = buf[meta[PK_P]:meta[PK_P + 1]]
     x = buf[meta[PK_X]:meta[PK_X + 1]]
     cg = buf[meta[PK_CG]:meta[PK_CG + 1]]
@@ -117,4 +121,4 @@ def joint_step_packed(buf, meta, q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given,
                 meta[PK_G_ON_F] != 0)
     b = bases_of(networks, buf[meta[PK_S]:meta[PK_S + 1]])
     return joint_step(p, x, JointInputs(q, dq, qd, dqd, ddqd, tau_s, fa_given, u_given, x[L.U], np.nan), networks, b,
-                      Ts)
+                      Ts, Slots(blocks, runs, weight_start, functions))

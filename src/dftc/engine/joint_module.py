@@ -35,6 +35,7 @@ class JointModule:
         self.networks = networks
         self.Ts = float(Ts)
         self._loops = loops()
+        self._slots = self._loops.slots(networks.sizes)
         self._buf, self._meta = _pack(np.ascontiguousarray(params, dtype=np.float64), networks)
         self.params = self._buf[self._meta[J.PK_P]:self._meta[J.PK_P + 1]]     # views of the packed module
         self.state = self._buf[self._meta[J.PK_X]:self._meta[J.PK_X + 1]]
@@ -62,7 +63,7 @@ class JointModule:
                              + " at every step")
         return self._loops.joint_step_packed(self._buf, self._meta, float(q), float(dq), float(qd), float(dqd),
                                              float(ddqd), float(tau_s or 0.0), float(fa_given or 0.0),
-                                             float(u_given or 0.0), self.Ts)
+                                             float(u_given or 0.0), self.Ts, *self._slots)
 
     @property
     def fault_estimate(self) -> float:

@@ -58,17 +58,28 @@ class Layout:
             weights[c.kind, c.name] = c.weights
         return cls(tuple(components), params, states, weights, col, scol)
 
-    def weight_offset(self, kind: str, name: str) -> str:
-        """The start of a component's weights in the state row, as an expression of the networks' sizes."""
-        terms = [str(self.weight_start)]
+    def weight_offset(self, kind: str, name: str, start: str | None = None) -> str:
+        """The start of a component's weights in the state row, as an expression of the networks' sizes
+        (``start``: an expression for ``weight_start``, where the loop reads it at run time)."""
+        terms = [start or str(self.weight_start)]
         for c in self.components:
             if (c.kind, c.name) == (kind, name):
                 break
             terms += [SIZE[w] for w in c.weights]
         return " + ".join(terms)
 
-    def weight_end(self, kind: str, name: str) -> str:
-        return " + ".join([self.weight_offset(kind, name)] + [SIZE[w] for w in self.weights[kind, name]])
+    def weight_end(self, kind: str, name: str, start: str | None = None) -> str:
+        return " + ".join([self.weight_offset(kind, name, start)] + [SIZE[w] for w in self.weights[kind, name]])
+
+    def blocks(self, kind: str, name: str, sizes: dict) -> tuple[int, int, int, int, int, int]:
+        """A component's (start, end) of its parameters, its states and its weights, for networks of ``sizes``."""
+        w0 = self.weight_start
+        for c in self.components:
+            if (c.kind, c.name) == (kind, name):
+                break
+            w0 += sum(sizes[w] for w in c.weights)
+        w1 = w0 + sum(sizes[w] for w in self.weights[kind, name])
+        return (*self.params[kind, name], *self.states[kind, name], w0, w1)
 
     def state_width(self, sizes: dict) -> int:
         return self.weight_start + sum(sizes[w] for c in self.components for w in c.weights)

@@ -102,7 +102,7 @@ def run_loop(arm, model, faults, traj, modules, grid, record, tally, arena, stac
     """
     plant_cf, plant_chain, work, friction, local, pickup = arm
     model_cf, model_chain, model_friction = model
-    jp, js, networks, hw, key = modules
+    jp, js, networks, hw, key, sl = modules
     q0, dq0, dt, n_steps, ctrl_every, rec_every, div_limit = grid
     rec_t, rec = record
     terms, counts, offsets = traj
@@ -194,7 +194,7 @@ def run_loop(arm, model, faults, traj, modules, grid, record, tally, arena, stac
             for i in range(n):                     # each joint module, on its own signals
                 u[i] = joint_step(jp[i], js[i], JointInputs(qm[i], dqm[i], qd_now[i], dqd_now[i], ddqd_now[i],
                                                             taum[i], f_oracle[i], u_ct[i], u_then[i], u_next[i]),
-                                  networks, bases, Ts)
+                                  networks, bases, Ts, sl)
             for i in range(n):                     # what the modules issued must be numbers
                 if not abs(u[i]) <= _FINITE_MAX:
                     _stopped(js, q, dq, qd_now, u, held, tau, False, t, rec_t, rec, n_rec)

@@ -12,13 +12,13 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import numpy as np
-from numba import njit, typeof
+from numba import njit
 from numba.core import config, errors, types
 
 from dftc.components.checks import shown, where
 from dftc.components.declare import ComponentCompileError
 from dftc.components.signals import Bases, JointSignals
+from dftc.engine.slots import step_types
 
 _DURING = re.compile(r"During: typing of [^\n]* at (\S[^\n]*?) \((\d+)\)")
 _ALLOCATORS = ("NRT_MemInfo_alloc", "NRT_MemInfo_new", "NRT_Allocate", "NRT_MemInfo_varsize_alloc")
@@ -33,14 +33,8 @@ def _ours(file: str) -> bool:
 
 
 def _types(kind: str, which: str) -> tuple:
-    row = typeof(np.zeros(2))
-    if kind == "fault":          # (p, x, k, prog, t, s, q, dq, tau) as faults.add_fault_torques calls it
-        ints, f = typeof(np.zeros(1, np.int64)), typeof(0.0)
-        return (row, row, typeof(0), types.Tuple((ints, row, ints, row, ints, ints)), f, f, f, f, f)
-    # as engine/joint.py bases_of builds it: the p networks' centres are (K, inputs), the rest rows
-    bases = Bases(*[np.zeros((2, 1)) if f in ("cpo", "cpc") else np.zeros(2) for f in Bases._fields])
-    base = (row,) * 3 + (typeof(JointSignals(*[0.0] * len(JointSignals._fields))), row, typeof(bases))
-    return base + ((typeof(0.0),) if which == "step" else (typeof(0.0), typeof(0.0)))
+    """The argument types the loop calls a step with (its slot's, engine/slots.py)."""
+    return step_types(kind, which)
 
 
 def _probe(fn, n: int):
