@@ -90,8 +90,9 @@ def _fields(code, what: str, fail) -> None:
         if ins.opname == "STORE_FAST" and ins.argval in watched:
             del watched[ins.argval]
     for ins in instructions:
-        if ins.starts_line is not None:
-            line = ins.starts_line
+        start = ins.line_number if ins.starts_line is True else ins.starts_line     # Python 3.13: a flag
+        if start is not None and start is not False:
+            line = start
         at = getattr(getattr(ins, "positions", None), "lineno", None) or line
         if ins.opname in ("LOAD_ATTR", "LOAD_METHOD", "STORE_ATTR", "DELETE_ATTR") and target in watched:
             rec = watched[target]

@@ -23,7 +23,7 @@ from matplotlib.patches import Rectangle  # noqa: E402
 
 from dftc.io.atomic import replacing  # noqa: F401
 from dftc.figures.plots import DPI, WIDTH_IN  # noqa: F401
-from dftc.studies.campaign.summary import STANDARD  # noqa: F401
+from dftc.studies.campaign.summary import STANDARD, axis_order  # noqa: F401
 
 INSIDE = ("seed", "fault_magnitude", "fault_joint", "fault_kind", "controller")   # drawn within one figure
 UNITS = {"value": "N m", "amplitude": "N m", "limit": "N m", "k": ""}
@@ -39,15 +39,8 @@ def _safe(text) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "-", str(text)).strip("-") or "none"
 
 
-def _order(v):
-    """Sort key: None last, tuples element by element (an axis null in some runs: a component's field)."""
-    if isinstance(v, tuple):
-        return tuple(_order(x) for x in v)
-    return (1,) if v is None else (0, v)
-
-
 def _sorted(values):
-    return sorted(set(values), key=_order)
+    return sorted(set(values), key=axis_order)
 
 
 def _extras(summary: dict) -> list[str]:

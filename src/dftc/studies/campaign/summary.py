@@ -111,8 +111,11 @@ def rates(runs: list[dict]) -> dict:
     }
 
 
-def _order(v):
-    """Sort key of one axis value: None last."""
+def axis_order(v):
+    """Sort key of an axis value or a tuple of them: None last, tuples element by element (an axis
+    null in some runs: a component's field)."""
+    if isinstance(v, tuple):
+        return tuple(axis_order(x) for x in v)
     return (1,) if v is None else (0, v)
 
 
@@ -120,7 +123,7 @@ def _groups(runs: list[dict], axes: list[str]) -> list[tuple[dict, list[dict]]]:
     out: dict[tuple, list[dict]] = {}
     for r in runs:
         out.setdefault(tuple(r.get(a) for a in axes), []).append(r)
-    keys = sorted(out, key=lambda k: tuple(_order(v) for v in k))
+    keys = sorted(out, key=axis_order)
     return [(dict(zip(axes, k)), out[k]) for k in keys]
 
 
