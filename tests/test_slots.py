@@ -17,8 +17,9 @@ import pytest
 
 import dftc
 from dftc.components import registry
+from dftc.engine import layout as L
 from dftc.engine import slots as S
-from dftc.engine.build import build
+from dftc.engine.build import build, initial_states
 from dftc.engine.generate import loops
 
 FAULT = [{"joint": 1, "onset": 0.3, "kind": "bias", "value": 12.0}]
@@ -47,6 +48,7 @@ def copies():
         registry.register(_copy("controller", "pid", "pid_user"))
         registry.register(_copy("observer", "torque_sensor", "torque_sensor_user"))
         registry.register(_copy("fault", "bias", "bias_user"))
+        registry.register(_copy("observer", "local", "local_user"))     # 7 states, f, g and p weights
         yield
 
 
@@ -65,6 +67,17 @@ def test_user_copies_of_builtins_run_through_slots_bit_for_bit(copies):
     builtin = _run()
     user = _run(faults=[{**FAULT[0], "kind": "bias_user"}])
     _same(builtin, user)
+    # the DSMO as a user's, beside the built-in dftc: its weights at the end of the state row, dftc's
+    # after a weight start moved by the user states (the paper's scheme, which learns every network)
+    sc = dftc.load("paper_config_a")
+    local = registry.get("observer", "local")
+    given = {f"components.local_user.{p.name}": sc.observer[p.name] for p in local.params}
+    builtin = _run(**{"controller.kind": "dftc"})
+    user = _run(**{"controller.kind": "dftc", "observer.level": "local_user", **given})
+    _same(builtin, user)
+    for name in ("x1_hat", "delta_hat", "s_p"):
+        np.testing.assert_array_equal(builtin.signals[name], user.signals[name], err_msg=name)
+    assert np.abs(builtin.signals["s_p"]).max() > 0.0
 
 
 def test_the_cached_loop_does_not_depend_on_the_user_components(copies):
@@ -82,16 +95,29 @@ def test_the_cached_loop_does_not_depend_on_the_user_components(copies):
 
 def test_blocks_and_runs_place_each_user_component(copies):
     made = loops()
-    sizes = build(dftc.load("paper_config_a")).networks.sizes
+    b = build(dftc.load("paper_config_a"))
+    sizes = b.networks.sizes
     sl = made.slots(sizes)
     lay = made.layout
-    assert tuple(sl.blocks[S.SLOTS]) == lay.blocks("controller", "pid_user", sizes)
-    assert tuple(sl.blocks[0]) == lay.blocks("observer", "torque_sensor_user", sizes)
     names = registry.names("observer")
+    users = [c.name for c in registry.components("observer") if not c.builtin]
+    assert users == ["torque_sensor_user", "local_user"]
+    # the user blocks follow every built-in one: parameters after the built-ins', states after theirs, and
+    # the weights after all the built-ins' weights, local_user's f, g and p_observer last in the row
+    p0, p1, s0, s1, w0, w1 = sl.blocks[1]
+    assert p1 - p0 == len(registry.get("observer", "local").columns) and s1 - s0 == 7
+    assert w1 == initial_states(b).shape[1] and w1 - w0 == sizes["f"] + sizes["g"] + sizes["p_observer"]
+    assert sl.blocks[0][0] >= L.N_PARAMS and sl.blocks[0][4] == sl.blocks[0][5]      # torque_sensor: no weights
+    assert tuple(sl.blocks[S.SLOTS][:2]) == lay.params["controller", "pid_user"]
     code = names.index("torque_sensor_user")
     assert code == len([c for c in registry.components("observer") if c.builtin])
     assert list(np.flatnonzero(sl.runs[code])) == sorted([code, names.index("local")])
+    assert list(np.flatnonzero(sl.runs[code + 1])) == [code + 1]
     assert sl.runs.shape == (code + S.SLOTS, code + S.SLOTS) and sl.weight_start == lay.weight_start
+    # torque_sensor has no update: its place holds NONE and is never called; the unused places too
+    assert sl.functions[S.UPDATE] == S.NONE and sl.functions[S.UPDATE + 1] != S.NONE
+    assert list(sl.functions[S.UPDATE + 2:S.CONTROL]) == [S.NONE] * (S.SLOTS - 2)
+    assert list(sl.functions[S.CONTROL + 1:]) == [S.NONE] * (S.SLOTS - 1)
 
 
 _MORE = """
@@ -100,7 +126,7 @@ import numpy as np
 import dftc
 from dftc.components import registry
 from dftc.engine import slots as S
-from dftc.engine.build import build
+from dftc.engine.build import build, initial_states
 from dftc.engine.generate import loops
 pid = registry.get("controller", "pid")
 for k in range(S.SLOTS + 1):

@@ -76,10 +76,13 @@ class FaultTable:
 
     def compiled(self, dt: float, slots) -> tuple:
         """The tuple ``add_fault_torques`` takes, for plant steps of ``dt``, with the user faults' ``slots``
-        (engine/generate.py Loops.fault_slots: their addresses) at its end (engine/slots.py FAULT_SLOT)."""
+        (engine/generate.py Loops.fault_slots: their addresses) at its end, item SLOTS_AT."""
         steps = np.array([onset_step(o, dt) for o in self.onset], dtype=np.int64)
         return (self.joint, self.onset, steps, self.kind, self.acts, self.params, self.state.copy(),
                 *self.constants(), self.code, self.consts, self.code_offsets, self.const_offsets, slots)
+
+
+SLOTS_AT = 13          # FaultTable.compiled(): the user faults' slot addresses come after the 13 arrays
 
 
 def onset_step(onset: float, dt: float) -> int:
@@ -106,7 +109,7 @@ def add_fault_torques(faults, step, t, q, dq, tau):
     Faults on the command act first, in the listed order; added faults are then added (each
     fault reads its own joint only).
     """
-    joint, onset, onset_k, kind, acts, params, state, is_const, value, code, consts, co, ko = faults[:13]
+    joint, onset, onset_k, kind, acts, params, state, is_const, value, code, consts, co, ko = faults[:SLOTS_AT]
     prog = (is_const, value, code, consts, co, ko)
     for first in (1, 0):
         for k in range(joint.shape[0]):

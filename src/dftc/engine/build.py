@@ -9,7 +9,7 @@ import numpy as np
 from dftc.engine import arm_model
 from dftc.engine import layout as L
 from dftc.engine import trajectory as traj_mod
-from dftc.engine.loop import BAD_COMMAND, BAD_ESTIMATE, N_RECORDED, OK, R_DQ, R_FA, R_FAHAT, R_Q, R_U
+from dftc.engine.loop import BAD_COMMAND, BAD_ESTIMATE, DIVERGED, N_RECORDED, OK, R_DQ, R_FA, R_FAHAT, R_Q, R_U
 from dftc.components.faults import FaultTable
 from dftc.components import registry
 from dftc.components.local_model import MODEL
@@ -211,11 +211,13 @@ def stop_message(b: Built, rec_t, rec, got: int, steps: int, status: int, j: int
                 state += f" (also out of bounds: joint{'s' if len(others) > 1 else ''} {', '.join(others[:8])}{more})"
     last = f", the last at t = {rec_t[got - 1]:.10g} s" if got else ""
     return (f"diverged at t = {steps * b.scenario.simulation['dt']:.10g} s on joint {j + 1} ({why_}); {state}; "
-            f"the trace keeps the {got} samples before it{last}{_user_hint(b.scenario)}")
+            f"the trace keeps the {got} samples before it{last}"
+            f"{_user_hint(b.scenario) if status != DIVERGED or 'not finite' in why_ else ''}")
 
 
 def _user_hint(sc: Scenario) -> str:
-    """Where the run used user components: a step of theirs that raises gives NaN (engine/slots.py)."""
+    """For a run stopped by a value that is not a number, where it used user components: a step of
+    theirs that raises gives NaN (engine/slots.py)."""
     sc_kinds = [("controller", sc.controller["kind"]), ("observer", sc.observer["level"])]
     sc_kinds += [("fault", f.get("kind", "expression")) for f in sc.faults]
     users = sorted({name for kind, name in sc_kinds if not registry.get(kind, name).builtin})

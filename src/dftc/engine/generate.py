@@ -27,6 +27,7 @@ from dftc.engine.probe import allocates as _allocates
 from dftc.engine.layout import Layout
 from dftc.engine import slots as S
 from dftc.engine.slots import SLOTS
+from dftc.components.faults import SLOTS_AT as FAULT_SLOTS_AT
 
 _SIG = "(p, x, s, m, b, kf, kg, kpo, kpc, Ts)"
 
@@ -117,6 +118,9 @@ def dispatch_source(lay: Layout, faults, slotted: bool = False) -> tuple[str, di
     def alone(c, i):
         return not slotted and runs[c.name] == [i]
 
+    def slot_call(form, at, row):         # a user step at Slots.functions[at] on its blocks (Slots.blocks[row])
+        return f"call_{form}({form}_at(sl.functions[{at}]), {_slot_slices(row)}, s, m, b"
+
     lines = [f"def observe(code, {_SIG[1:-1]}, sl):", "    out = np.nan"]
     for i, c in enumerate(obs):
         lines.append(f"    if {when(c, i)}:")
@@ -129,7 +133,7 @@ def dispatch_source(lay: Layout, faults, slotted: bool = False) -> tuple[str, di
     if slotted:
         for j in range(SLOTS):
             lines.append(f"    if sl.runs[code, {len(obs) + j}] != 0:")
-            lines.append(f"        v = call_step(step_at(sl.functions[{S.OBSERVE + j}]), {_slot_slices(j)}, s, m, b, Ts)")
+            lines.append(f"        v = {slot_call('step', S.OBSERVE + j, j)}, Ts)")
             lines.append(f"        if code == {len(obs) + j}:")
             lines.append("            out = v")
     lines.append("    return out")
@@ -140,10 +144,10 @@ def dispatch_source(lay: Layout, faults, slotted: bool = False) -> tuple[str, di
     for i, c in updates:
         lines.append(f"    if {when(c, i)}:")
         lines.append(f"        {fn(c, 'update')}({_slices(lay, c, ws)}, s, m, b, u, Ts)")
-    if slotted:
+    if slotted:                 # a user observer without an update: its address is NONE
         for j in range(SLOTS):
-            lines.append(f"    if sl.runs[code, {len(obs) + j}] != 0:")
-            lines.append(f"        failed += call_update(update_at(sl.functions[{S.UPDATE + j}]), {_slot_slices(j)}, s, m, b, u, Ts)")
+            lines.append(f"    if sl.runs[code, {len(obs) + j}] != 0 and sl.functions[{S.UPDATE + j}] != {S.NONE}:")
+            lines.append(f"        failed += {slot_call('update', S.UPDATE + j, j)}, u, Ts)")
     lines.append("    return failed")
     lines.append("")
     lines.append(f"def control(code, {_SIG[1:-1]}, sl):")
@@ -153,7 +157,7 @@ def dispatch_source(lay: Layout, faults, slotted: bool = False) -> tuple[str, di
     if slotted:
         for j in range(SLOTS):
             lines.append(f"    elif code == {len(ctrl) + j}:")
-            lines.append(f"        return call_step(step_at(sl.functions[{S.CONTROL + j}]), {_slot_slices(SLOTS + j)}, s, m, b, Ts)")
+            lines.append(f"        return {slot_call('step', S.CONTROL + j, SLOTS + j)}, Ts)")
     lines.append("    return np.nan")
     lines.append("")
     lines.append("def fault_torque(kind, p, x, k, prog, t, s, q, dq, tau, faults):")
@@ -163,7 +167,8 @@ def dispatch_source(lay: Layout, faults, slotted: bool = False) -> tuple[str, di
     if slotted:
         for j in range(SLOTS):
             lines.append(f"    elif kind == {len(faults) + j}:")
-            lines.append(f"        return call_fault(fault_at(faults[{S.FAULT_SLOT}][{j}]), p, x, k, prog, t, s, q, dq, tau)")
+            lines.append(f"        return call_fault(fault_at(faults[{FAULT_SLOTS_AT}][{j}]), "
+                         "p, x, k, prog, t, s, q, dq, tau)")
     lines.append("    return np.nan")
     return "\n".join(lines) + "\n", names
 
@@ -233,14 +238,11 @@ def loops() -> Loops:
     run = recompile(loop.run_loop, {"joint_step": step, "_derivative": deriv, "sensed_torques": sensed,
                                     "true_fault_torques": truth}, tag, _nrt=counted)
     run = recompile(loop.run_borrowed, {"run_loop": run}, tag)
-    users = {k: [c for c in cs if not c.builtin] for k, cs in kinds.items()}
-    if not slotted:
-        users = {k: [] for k in users}
-    functions = np.array(S.filled([S.slot(c, "step") for c in users["observer"]], "observer", "step")
-                         + S.filled([S.slot(c, "update") for c in users["observer"]], "observer", "update")
-                         + S.filled([S.slot(c, "step") for c in users["controller"]], "controller", "step"),
-                         dtype=np.int64)
-    faults = np.array(S.filled([S.slot(c, "step") for c in users["fault"]], "fault", "step"), dtype=np.int64)
+    users = {k: [c for c in cs if not c.builtin and slotted] for k, cs in kinds.items()}   # inlined otherwise
+    functions = np.array(S.filled([S.slot(c, "step") for c in users["observer"]])
+                         + S.filled([S.slot(c, "update") for c in users["observer"]])
+                         + S.filled([S.slot(c, "step") for c in users["controller"]]), dtype=np.int64)
+    faults = np.array(S.filled([S.slot(c, "step") for c in users["fault"]]), dtype=np.int64)
     made = Loops(key, lay, run, step, packed, sensed, add, src, slotted, tuple(kinds["observer"]), functions, faults)
     _made[key] = made
     return made

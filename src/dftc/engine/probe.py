@@ -32,11 +32,6 @@ def _ours(file: str) -> bool:
     return file.startswith("<") or "site-packages" in file or file.startswith(_PACKAGE)
 
 
-def _types(kind: str, which: str) -> tuple:
-    """The argument types the loop calls a step with (its slot's, engine/slots.py)."""
-    return step_types(kind, which)
-
-
 def _probe(fn, n: int):
     """A function of ``n`` arguments that calls ``fn`` on them (so that an inlined step compiles)."""
     args = ", ".join(f"a{i}" for i in range(n))
@@ -80,7 +75,7 @@ def allocates(component) -> bool:
         fn = getattr(component, which)
         if fn is None:
             continue
-        sig = _types(component.kind, which)
+        sig = step_types(component.kind, which)     # the types the loop calls it with
         probe = njit(_probe(fn, len(sig)))
         try:
             probe.compile(sig)

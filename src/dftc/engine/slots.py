@@ -4,8 +4,8 @@ The compiled loop holds SLOTS places per kind (observer, controller, fault) that
 numba's first-class function type: a pointer to the step compiled on its own, on the exact types
 the loop hands it. A new or edited user component then costs the compile of its step (about a
 second) instead of the loop's (minutes on 2 cores), and the loop's cache holds for every set of
-user components. Unused places hold steps that are never called. More user components of a kind
-than SLOTS are inlined into a loop compiled for them (engine/generate.py), as before.
+user components. A place no component takes holds address NONE and is never called. More user
+components of a kind than SLOTS are inlined into a loop compiled for them (engine/generate.py).
 
 Which observers run at a sample (one selected, and those it runs beside itself) and where each
 user component's blocks lie in its module's rows are data of the run (``Slots.runs`` and
@@ -20,7 +20,6 @@ from collections import namedtuple
 import numpy as np
 from numba import carray, njit, typeof
 from numba.core import cgutils, config, types
-from numba.core.types import WrapperAddressProtocol
 from numba.extending import intrinsic
 
 from dftc.components.signals import Bases, JointSignals
@@ -36,8 +35,7 @@ BLOCK = 6          # a slot's blocks: parameters, states, weights (start, end) i
 # third of a millisecond for JointModule.step), where arrays of integers are not.
 Slots = namedtuple("Slots", ("blocks", "runs", "weight_start", "functions"))
 OBSERVE, UPDATE, CONTROL = 0, SLOTS, 2 * SLOTS      # where each kind's addresses start in Slots.functions
-# the user faults' addresses (SLOTS, int64) are the last item of the tuple add_fault_torques takes
-FAULT_SLOT = 13
+NONE = 0           # the address of a place no component takes, and of an observer's missing update
 
 _ROW = typeof(np.zeros(2))
 _F, _I = types.float64, types.int64
@@ -79,7 +77,7 @@ def _ptr(typingctx, a):
 
 
 def _function_at(sig):
-    """An intrinsic: the function of signature ``sig`` at an address (an int64 of Slot.address)."""
+    """An intrinsic: the function of signature ``sig`` at an address (an int64 of ``slot``)."""
     fnty = types.FunctionType(sig)
 
     @intrinsic
@@ -107,10 +105,10 @@ def _call_step(fn, p, x, w, s, m, b, Ts):
 
 def _call_update(fn, p, x, w, s, m, b, u, Ts):
     return fn(_ptr(p), p.shape[0], _ptr(x), x.shape[0], _ptr(w), w.shape[0], s, _ptr(m), m.shape[0],
-       _ptr(b.sig_f), b.sig_f.shape[0], _ptr(b.sig_g), b.sig_g.shape[0], _ptr(b.sig_po), b.sig_po.shape[0],
-       _ptr(b.cpo), b.cpo.shape[0], b.cpo.shape[1], _ptr(b.bpo), b.bpo.shape[0],
-       _ptr(b.sig_pc), b.sig_pc.shape[0], _ptr(b.cpc), b.cpc.shape[0], b.cpc.shape[1], _ptr(b.bpc),
-       b.bpc.shape[0], u, Ts)
+              _ptr(b.sig_f), b.sig_f.shape[0], _ptr(b.sig_g), b.sig_g.shape[0], _ptr(b.sig_po), b.sig_po.shape[0],
+              _ptr(b.cpo), b.cpo.shape[0], b.cpo.shape[1], _ptr(b.bpo), b.bpo.shape[0],
+              _ptr(b.sig_pc), b.sig_pc.shape[0], _ptr(b.cpc), b.cpc.shape[0], b.cpc.shape[1], _ptr(b.bpc),
+              b.bpc.shape[0], u, Ts)
 
 
 def _call_fault(fn, p, x, k, prog, t, s, q, dq, tau):
@@ -123,7 +121,12 @@ def _direct(fn, *args):
     return fn(*args)
 
 
-_PYTHON: list = []      # uncompiled: the functions themselves, which an "address" indexes
+def _direct_update(fn, *args):
+    fn(*args)
+    return 0.0
+
+
+_PYTHON: list = [None]      # uncompiled: the functions themselves, which an "address" indexes from 1
 
 
 def _python_at(address):
@@ -133,7 +136,7 @@ def _python_at(address):
 # what the dispatch calls a slot through (engine/generate.py): the function at an address, then the
 # call; uncompiled, the user's own function
 if config.DISABLE_JIT:
-    call_step = call_update = call_fault = _direct
+    call_step, call_update, call_fault = _direct, _direct_update, _direct
     step_at = update_at = fault_at = _python_at
 else:
     call_step, call_update, call_fault = (njit(inline="always")(f) for f in (_call_step, _call_update, _call_fault))
@@ -163,21 +166,6 @@ _TEMPLATES = {
 }
 
 
-class Slot(WrapperAddressProtocol):
-    """A step compiled alone, handed to the loop as a function pointer of its slot's signature."""
-
-    def __init__(self, dispatcher, sig):
-        from numba.experimental.function_type import _get_wrapper_address
-        self.dispatcher, self.sig = dispatcher, sig
-        self.address = _get_wrapper_address(dispatcher, sig)
-
-    def __wrapper_address__(self) -> int:
-        return self.address
-
-    def signature(self):
-        return self.sig
-
-
 def _wrapper(fn, kind: str, which: str):
     """``fn`` behind its slot's signature: the arrays rebuilt, its return a float (0 for an update), NaN
     where it raised. The step runs in a function of its own (``inner``): numba's try does not catch
@@ -191,76 +179,30 @@ def _wrapper(fn, kind: str, which: str):
     return space["slot"]
 
 
-def _unused_step(p, x, w, s, m, b, Ts):
-    return np.nan
-
-
-def _unused_update(p, x, w, s, m, b, u, Ts):
-    return 0.0
-
-
-def _unused_fault(p, x, k, prog, t, s, q, dq, tau):
-    return tau
-
-
-# the unused slots as compiled (written out, so that they are cached on disk)
-def _unused_step_slot(pp, np_, xp, nx, wp, nw, s, mp, nm, f0, nf0, g0, ng0, po0, npo0, cpo0, rpo, kpo, bpo0, nbpo,
-                      pc0, npc0, cpc0, rpc, kpc, bpc0, nbpc, Ts):
-    return np.nan
-
-
-def _unused_update_slot(pp, np_, xp, nx, wp, nw, s, mp, nm, f0, nf0, g0, ng0, po0, npo0, cpo0, rpo, kpo, bpo0, nbpo,
-                        pc0, npc0, cpc0, rpc, kpc, bpc0, nbpc, u, Ts):
-    return 0.0
-
-
-def _unused_fault_slot(pp, np_, xp, nx, k, a0, na, v0, nv, c0, nc, n0, nn, co0, nco, ko0, nko, t, s, q, dq, tau):
-    return tau
-
-
 _made: dict = {}
 
 
-def _compile(fn, sig, cache: bool = False):
-    return njit(sig, error_model="numpy", nogil=True, cache=cache)(fn)
-
-
-def _python(fn) -> int:
-    _PYTHON.append(getattr(fn, "py_func", fn))
-    return len(_PYTHON) - 1
-
-
-def unused(kind: str, which: str) -> int:
-    """The address of the slot that is never called (compiled once, cached on disk)."""
-    form = "fault" if kind == "fault" else which
-    key = ("unused", form)
-    if key not in _made:
-        if config.DISABLE_JIT:
-            _made[key] = _python({"step": _unused_step, "update": _unused_update, "fault": _unused_fault}[form])
-        else:
-            fn = {"step": _unused_step_slot, "update": _unused_update_slot, "fault": _unused_fault_slot}[form]
-            _made[key] = Slot(_compile(fn, signature(kind, which), cache=True), signature(kind, which))
-    made = _made[key]
-    return made if isinstance(made, int) else made.address
-
-
 def slot(component, which: str) -> int:
-    """The address of a user component's step (or update) compiled behind its slot; the unused one
-    where it has no update. The compiled code lives as long as this process (held here)."""
+    """The address of a user component's step (or update) compiled behind its slot, NONE where it has
+    no update. The compiled code lives as long as this process (held here)."""
     fn = getattr(component, which)
     if fn is None:
-        return unused(component.kind, which)
+        return NONE
     key = (id(component), id(fn), which)
     if key not in _made:
         if config.DISABLE_JIT:
-            _made[key] = (component, _python(fn))
+            _PYTHON.append(getattr(fn, "py_func", fn))
+            address = len(_PYTHON) - 1
         else:
+            from numba.experimental.function_type import _get_wrapper_address
             sig = signature(component.kind, which)
-            _made[key] = (component, Slot(_compile(_wrapper(fn, component.kind, which), sig), sig))   # kept alive
-    made = _made[key][1]
-    return made if isinstance(made, int) else made.address
+            compiled = njit(sig, error_model="numpy", nogil=True)(_wrapper(fn, component.kind, which))
+            address = _get_wrapper_address(compiled, sig)
+            fn = compiled
+        _made[key] = (component, fn, address)      # the component and the compiled code: kept alive
+    return _made[key][2]
 
 
-def filled(made: list, kind: str, which: str) -> list:
-    """SLOTS addresses: ``made`` then unused ones."""
-    return list(made) + [unused(kind, which) for _ in range(SLOTS - len(made))]
+def filled(made: list) -> list:
+    """SLOTS addresses: ``made``, then NONE for the places no component takes (never called)."""
+    return list(made) + [NONE] * (SLOTS - len(made))
