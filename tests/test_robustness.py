@@ -119,8 +119,15 @@ def test_tuned_entries_carry_the_shipped_tuned_gains_and_the_control_rows(tmp_pa
             assert e.run.controller["k2"] == R.STUDY_GAINS["controller.k2"]
     assert any(e.run.controller["k2"] != R.STUDY_GAINS["controller.k2"] for e in tuned
                if e.labels["gains"] == "tuned" and e.labels["controller"] == "dftc")
-    # the tuned and the study gains of one variant are different runs, with calibrations of their own
-    assert len({R.run_key(e.run) for e in tuned}) == len(tuned)
+    # the tuned and the study gains of one variant are different runs, with calibrations of their own,
+    # except where the tune's best was its trial 0, the file's own (the study) gains: the very same run
+    keys = {}
+    for e in tuned:
+        keys.setdefault((e.labels["controller"], e.labels["observer"]), {})[e.labels["gains"]] = R.run_key(e.run)
+    for (c, lv), k in keys.items():
+        trial_0 = "with trial 0's gains" in load(tuned_path("paper_config_a", c, lv)).description
+        assert (k["study"] == k["tuned"]) == trial_0, (c, lv)
+    assert sum(k["study"] != k["tuned"] for k in keys.values()) >= len(keys) // 2
     # every part removed together is the union of the cases; the preset off keeps the rate
     together = R.DIAGNOSIS_CASES["every part removed"]
     assert together["sensors.delay"] == 0 and together["actuators.bandwidth"] == 0.0

@@ -52,6 +52,17 @@ def test_a_small_tune_finds_the_optimum_of_a_grid_search(tmp_path):
     assert best["objective"] <= 1.15 * grid[mu_grid]
     assert 20.0 < best["params"]["controller.mu"] < 200.0
     assert best["objective"] == min(r["objective"] for r in res["trials"] if r["feasible"])
+    # trial 0 is the file's own mu = 100, 1.2 x the grid's least (near mu = 63): the tune finds better
+    assert res["trials"][0]["params"] == {"controller.mu": 100.0}
+    assert res["trials"][0]["objective"] > 1.15 * grid[mu_grid]
+
+
+def test_trial_0_is_the_files_own_gains_run_as_the_file_runs_them(tmp_path):
+    res = run_tune(from_dict(cheap(trials=4)), tmp_path / "t", scheduler=SYNCHRONOUS)
+    first = res["trials"][0]
+    assert first["params"] == {"controller.mu": 100.0}
+    assert first["objective"] == res["file_gains"]["evaluation"]["objective"]     # the same runs, bit for bit
+    assert res["best"]["number"] != "base"       # a tie goes to the trial: best.toml names it
 
 
 def test_the_same_file_and_seed_give_the_same_trials_and_another_seed_other_ones(tmp_path):
@@ -110,8 +121,8 @@ def test_a_killed_tune_resumes_where_it_stopped_with_the_same_trials(tmp_path):
 
 
 def test_an_infeasible_trial_is_never_best(tmp_path):
-    """mu up to 1e5 diverges the loop: such trials are infeasible, told with a penalty, never best."""
-    raw = cheap(sampler="random", trials=12, generation=6, params={"controller.k2": {"low": 10.0, "high": 3000.0}})
+    """k2 above about 550 diverges the loop: such trials are infeasible, told with a penalty, never best."""
+    raw = cheap(sampler="random", trials=12, generation=6, params={"controller.k2": {"low": 100.0, "high": 10000.0}})
     res = run_tune(from_dict(raw), tmp_path / "t", scheduler=SYNCHRONOUS)
     bad = [r for r in res["trials"] if not r["feasible"]]
     assert bad and all(r["diverged"] > 0 for r in bad)
@@ -227,13 +238,14 @@ def test_the_command_line_runs_a_tune_and_replays_a_trial(tmp_path, capsys):
     from dftc.cli import main
     from dftc.io.toml_out import dumps
     f = tmp_path / "t.toml"
-    f.write_text(dumps(cheap(trials=2, generation=2)))
+    # mu drawn above the file's own 100 (so that no trial is the file's gains), away from the optimum near 80
+    f.write_text(dumps(cheap(trials=2, generation=2, params={"controller.mu": {"low": 300.0, "high": 1000.0}})))
     out = tmp_path / "o"
     assert main(["tune", str(f), "--out", str(out), "--scheduler", "synchronous", "--quiet"]) == 0
     text = capsys.readouterr().out
     assert "cheap: 2 trials (0 found done, 2 run now)" in text
     res = json.loads((out / "results.json").read_text())
-    # two trials do not beat the file's own gains (mu = 100, near the optimum): best.toml keeps them
+    # two trials do not beat the file's own gains (mu = 100, nearer the optimum): best.toml keeps them
     file_gains = res["file_gains"]["evaluation"]["objective"]
     assert file_gains < min(r["objective"] for r in res["trials"])
     assert res["best"]["number"] == "base" and "best: the file's own gains (no trial beat them)" in text

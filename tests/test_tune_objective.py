@@ -43,18 +43,31 @@ def test_terms_by_hand():
     assert t["detection"] == pytest.approx(2.0 / 3.0)
     # delays / 0.05: 0.2, missed -> CAP, 1.0: median 1.0
     assert t["delay"] == pytest.approx(1.0)
-    # torque frequency TV / (4 sqrt(2) RMS): 100 / (56.57) = 1.77 Hz on every joint but run 2's joint 2 (300 Hz)
-    f = 100.0 / (4 * math.sqrt(2) * 10.0)
-    assert t["chattering"] == pytest.approx(f / 100.0)       # median of 0.0177, 0.0177, 3.0, 0.0177
+    # chattering amplitude TV / (4 f_b): 100 / 400 = 0.25 N m on every joint but run 2's joint 2 (42.4 N m),
+    # over the default torque scale of 10 N m: median of 0.025, 0.025, 4.24, 0.025
+    assert t["chattering"] == pytest.approx(0.025)
+    assert ob.terms(runs, joints, 0.01, 100.0, 0.05, torque_scale=0.1)["chattering"] == pytest.approx(2.5)
     assert t["effort"] == pytest.approx(10.0)
 
 
-def test_a_sinusoids_frequency_is_recovered_from_its_total_variation_and_rms():
-    tt = [k * 1e-4 for k in range(200_001)]
-    u = [3.0 * math.sin(2 * math.pi * 7.0 * x) for x in tt]
-    tv = sum(abs(b - a) for a, b in zip(u, u[1:])) / (tt[-1] - tt[0])
-    rms = math.sqrt(sum(x * x for x in u) / len(u))
-    assert ob.frequency(tv, rms) == pytest.approx(7.0, rel=1e-3)
+def _tv_rate(u, tt):
+    return float(np.abs(np.diff(u)).sum() / (tt[-1] - tt[0]))
+
+
+def test_chattering_amplitude_is_the_swing_at_the_drives_bandwidth_and_ignores_a_held_torque():
+    tt = np.arange(200_001) * 1e-4
+    at_bandwidth = 3.0 * np.sin(2 * np.pi * 70.0 * tt)
+    assert ob.amplitude(_tv_rate(at_bandwidth, tt), 70.0) == pytest.approx(3.0, rel=1e-3)
+    # a gravity torque held under it changes nothing; a slow move of the same size costs its frequency share
+    assert ob.amplitude(_tv_rate(at_bandwidth + 250.0, tt), 70.0) == pytest.approx(3.0, rel=1e-3)
+    slow = 3.0 * np.sin(2 * np.pi * 0.7 * tt)
+    assert ob.amplitude(_tv_rate(slow, tt), 70.0) == pytest.approx(0.03, rel=1e-3)
+    # 70 times the noise: 70 times the cost, where TV / RMS would see the same frequency
+    rng = np.random.default_rng(5)
+    noise = rng.standard_normal(tt.size)
+    a1, a70 = (ob.amplitude(_tv_rate(k * noise, tt), 70.0) for k in (1.0, 70.0))
+    assert a70 / a1 == pytest.approx(70.0, rel=1e-9)
+    assert ob.amplitude(None, 70.0) is None
 
 
 def test_weighted_objective_constraints_and_penalty():

@@ -18,6 +18,14 @@ def test_every_controller_and_observer_level_on_both_arms_with_the_same_budget(t
     sc = load(base)
     assert (sc.controller["k2"], sc.controller["mu"], sc.controller["rho2"], sc.controller["eta_g"]) == (
         STUDY_GAINS["controller.k2"], STUDY_GAINS["controller.mu"], STUDY_GAINS["controller.rho2"], 0.0)
+    # the very gains of the robustness study's "study" rows: the practical regime's boundary layer and
+    # eta_p, not the printed file's sgn and adaptive robust weight
+    from dftc.studies.robustness_plan import realistic, study_variant
+    ref = study_variant(realistic("paper_config_a"), "dftc", "torque_sensor", 1).controller
+    assert sc.controller["boundary_layer"] == ref["boundary_layer"] == 0.05
+    assert sc.controller["eta_p"] == ref["eta_p"] == 0.0
+    for k in ("k1", "k2", "rho1", "rho2", "mu", "eta_f", "eta_g", "eta_p", "boundary_layer"):
+        assert sc.controller[k] == ref[k], k
 
 
 def test_one_variant_end_to_end(tmp_path):
@@ -26,14 +34,21 @@ def test_one_variant_end_to_end(tmp_path):
                     log=None, tuned=tmp_path / "tuned")
     (row,) = doc["variants"]
     assert row["trials"] == 2 and set(row["held_out"]) >= {"paper", "study"}
-    # the held-out set: 5 seeds x 2 payloads x (fault-free + 3 faults x 2 joints) = 70 runs per set of gains
-    assert {h["runs"] for h in row["held_out"].values()} == {70}
-    assert {w["n"] for k, w in row["within_50ms"].items() if k != "paper"} == {60}     # the faulty runs, calibrated
+    # the held-out set: 5 seeds x 2 payloads x (fault-free + 4 faults x 2 joints) = 90 runs per set of gains
+    assert {h["runs"] for h in row["held_out"].values()} == {90}
+    assert {w["n"] for k, w in row["within_50ms"].items() if k != "paper"} == {80}     # the faulty runs, calibrated
     assert all(w["successes"] <= row["held_out"][k]["isolation"]["successes"] for k, w in row["within_50ms"].items())
     assert row["worker_s"] > 0
+    kinds = row["within_50ms_by_kind"]["study"]
+    assert set(kinds) == {"bias", "incipient"}
+    assert sum(k["n"] for k in kinds.values()) == row["within_50ms"]["study"]["n"]
+    assert sum(k["successes"] for k in kinds.values()) == row["within_50ms"]["study"]["successes"]
+    # a 64 N m ramp over 1 s reaches 3.2 N m 50 ms after its onset: below the thresholds a bias step passes
+    assert 0.0 <= kinds["incipient"]["reachable"] < kinds["bias"]["reachable"] <= 1.0
     text = (docs / "TUNING.md").read_text()
     assert "| dftc | torque_sensor | paper |" in text and "| dftc | torque_sensor | study |" in text
     assert row["best"] is not None      # a trial, or the file's own gains where no trial beats them
     assert "| dftc | torque_sensor | tuned |" in text
     assert (tmp_path / "tuned" / "paper_config_a__dftc__torque_sensor.toml").is_file()
     assert "| dftc, torque sensor: detects and isolates ≥ 95 % of faults within 50 ms | paper_config_a |" in text
+    assert "; by kind: bias " in text and "(a perfect estimate: at most " in text

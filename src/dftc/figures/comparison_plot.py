@@ -19,7 +19,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from dftc.figures.plots import DISPLAY_LIMIT, DPI, MAX_ROWS, WIDTH_IN, envelope  # noqa: F401
+from dftc.figures.plot_bins import _bin_size, _fmt_duration  # noqa: E402
+from dftc.figures.plots import DISPLAY_LIMIT, DPI, MAX_ROWS, WIDTH_IN, envelope  # noqa: F401, E402
 
 MAX_POINTS = 1500          # bins per curve
 SYMLOG_SPREAD = 20.0       # peak errors further apart than this: symmetric log scale for the error axis
@@ -43,18 +44,14 @@ def reduce_curve(t, e, u, completed: bool) -> dict:
 
 
 def _bin_seconds(t: np.ndarray) -> float | None:
+    """The duration of one envelope bin of samples ``t`` (plot_bins' bin size), None with fewer than 2."""
     if t.size < 2:
         return None
-    k = max(1, -(-t.size // MAX_POINTS))
-    k += k % 2 if k > 1 else 0
-    return float(f"{k * float(np.median(np.diff(t))):.9g}")
+    return float(f"{_bin_size(t.size, MAX_POINTS) * float(np.median(np.diff(t))):.9g}")
 
 
 def _bin_label(s: float | None) -> str:
-    if not s:
-        return ""
-    s = float(f"{s:.6g}")
-    return f"{s * 1e3:.3g} ms" if s >= 1e-3 else f"{s * 1e6:.3g} \u00b5s"
+    return _fmt_duration(s) if s else ""
 
 
 def _draw(ax, t_c, lo, hi, mean, color, label=None, band: bool = True) -> None:

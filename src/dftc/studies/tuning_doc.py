@@ -10,6 +10,12 @@ from dftc.studies.tuned_gains import TUNED_DIR
 GAINS = ("paper", "study", "tuned")
 
 
+def listed(values) -> str:
+    """Magnitudes in words: "8, 16 and 64"."""
+    v = [f"{x:g}" for x in values]
+    return v[0] if len(v) == 1 else f"{', '.join(v[:-1])} and {v[-1]}"
+
+
 def _pct(share: dict) -> str:
     if not share or share["n"] == 0:
         return "–"
@@ -53,6 +59,19 @@ def _row(rows, arm, controller, observer):
     return next((r for r in rows if (r["arm"], r["controller"], r["observer"]) == (arm, controller, observer)), None)
 
 
+def _by_kind(row: dict, gains: str) -> str:
+    """"; by kind: bias 90 % of 60 (a perfect estimate: at most 95 %), ..." (empty without the rows)."""
+    kinds = row.get("within_50ms_by_kind", {}).get(gains)
+    if not kinds:
+        return ""
+    cells = []
+    for kind, w in kinds.items():
+        share = f"{100 * w['successes'] / w['n']:.0f} %" if w["n"] else "–"
+        bound = "" if w["reachable"] is None else f" (a perfect estimate: at most {100 * w['reachable']:.0f} %)"
+        cells.append(f"{kind} {share} of {w['n']}{bound}")
+    return "; by kind: " + ", ".join(cells)
+
+
 def goals(rows: list[dict]) -> list[str]:
     """The issue's goals, each judged on the held-out rows of the tuned gains."""
     from dftc.studies.campaign.summary import wilson
@@ -67,7 +86,8 @@ def goals(rows: list[dict]) -> list[str]:
             rate = w["successes"] / w["n"] if w["n"] else 0.0
             out.append(f"| dftc, torque sensor: detects and isolates ≥ 95 % of faults within 50 ms | {arm} | "
                        f"{100 * rate:.0f} % [{100 * (lo or 0):.0f}, {100 * (hi or 0):.0f}] of {w['n']} "
-                       f"(any delay: {_pct(h['isolation'])}) | {'yes' if rate >= 0.95 else 'no'} |")
+                       f"(any delay: {_pct(h['isolation'])}){_by_kind(ts, 'tuned')} | "
+                       f"{'yes' if rate >= 0.95 else 'no'} |")
             rec = h["recovery"]
             out.append(f"| dftc, torque sensor: recovers ≥ 90 % of faults up to 64 N m | {arm} | {_pct(rec)} | "
                        f"{'yes' if rec['rate'] is not None and rec['rate'] >= 0.9 else 'no'} |")
@@ -80,9 +100,14 @@ def goals(rows: list[dict]) -> list[str]:
             a, b = loc["held_out"]["tuned"], noc["held_out"]["tuned"]
             ea, eb = a["recovery_error"]["median"], b["recovery_error"]["median"]
             better = ea is not None and eb is not None and ea < eb
+            tr = _row(rows, arm, "dftc", "truth")
+            bound = tr and tr["held_out"].get("tuned")
             out.append(f"| dftc at the local level tracks better than dftc_nocomp at the local level (median recovery "
                        f"error) | {arm} | {_q(a['recovery_error'])} against {_q(b['recovery_error'])} rad; recovered "
-                       f"{_pct(a['recovery'])} against {_pct(b['recovery'])} | {'yes' if better else 'no'} |")
+                       f"{_pct(a['recovery'])} against {_pct(b['recovery'])}; the local estimate's NRMSE "
+                       f"{_q(a['estimate_nrmse'])}"
+                       + (f"; with the true fault (level truth, tuned) {_q(bound['recovery_error'])} rad, recovered "
+                          f"{_pct(bound['recovery'])}" if bound else "") + f" | {'yes' if better else 'no'} |")
     return out + [""]
 
 
@@ -104,13 +129,15 @@ def write_doc(doc: dict, out: Path, docs: Path, tuned: Path | None = None) -> No
              "says what it runs). Every controller with every observer level, on configurations A and B under the "
              f"realistic preset at a 1 kHz control period, is tuned by TPE with the same budget: {doc['trials']} "
              f"trials in generations of {doc['generation']}, each trial the evaluation set (seeds 1 and 2, with and "
-             "without the 1 kg payload, fault-free runs and bias faults of 16 and 64 N m on every joint, 3 s runs "
+             f"without the 1 kg payload, fault-free runs and bias faults of {listed(doc['faults']['train']['bias'])} N m on every "
+             "joint, 3 s runs "
              "with the fault at 1.5 s, each judged against 5 fault-free calibration runs). The tuned fields: the "
              "controller's gains, the observer's, and the detection margin and filter (src/dftc/studies/"
              "tuning_study.py PARAMS); the objective is the default weighted sum of docs/TUNING_FILES.md under "
              "no divergence and no false alarm in the fault-free runs.", "",
              "Every row below is on the **held-out set**, which no tune saw: seeds 21 to 25, with and without the "
-             "payload, fault-free runs and bias faults of 16 and 64 N m and an incipient fault of 64 N m (1 s ramp) on "
+             f"payload, fault-free runs and bias faults of {listed(doc['faults']['held_out']['bias'])} N m and an incipient fault "
+             f"of {listed(doc['faults']['held_out']['incipient'])} N m (1 s ramp) on "
              "every joint. Gains: **paper**, the shipped file in the printed regime (DFTC controllers only); "
              "**study**, campaign_paper's gains (the practical regime with k2 = 20, mu = 20, rho2 = 2, eta_g = 0; "
              "the baselines' own defaults); **tuned**, the best feasible trial (its file: src/dftc/tuned/<arm>__"

@@ -21,7 +21,8 @@ from dftc.io.atomic import write_text
 from dftc.io.toml_out import dumps
 from dftc.studies.tune.store import trial_label
 from dftc.studies.tune.trials import result_of, trial_campaign
-from dftc.studies.tuning_study import ARMS, TRIALS, tuning_file, variant_name, write_base
+from dftc.studies.tuning_doc import listed
+from dftc.studies.tuning_study import ARMS, HELD_OUT_FAULTS, TRIALS, tuning_file, variant_name, write_base
 
 RANK_VARIANTS = (("paper_config_a", "dftc", "torque_sensor"),)
 DURATIONS = (3.0, 20.0)
@@ -135,7 +136,8 @@ def document(doc: dict) -> str:
              "verdicts of docs/ROBUSTNESS.md use 20 s runs. Here each variant's tune is run as make tuning "
              f"runs it ({doc['trials']} TPE trials, the same trials), every trial's gains and the file's own are "
              "run on the held-out set (seeds 21 to 25, with and without the payload, fault-free runs, bias faults "
-             f"of 16 and 64 N m and an incipient one of 64 N m on every joint, at 1.5 s) with runs {a} s long, and "
+             f"of {listed(HELD_OUT_FAULTS['bias'])} N m and an incipient one of {listed(HELD_OUT_FAULTS['incipient'])} "
+             f"N m on every joint, at 1.5 s) with runs {a} s long, and "
              f"{doc.get('long_sets', LONG_SETS)} of them, spread evenly over that ranking from its best to its "
              f"worst, with runs {b} s long; each is judged by the tune's objective (docs/TUNING_FILES.md). Agreement: "
              "Spearman's rank correlation over the sets of gains feasible on both, and the rank on the "

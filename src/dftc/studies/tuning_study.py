@@ -3,9 +3,9 @@ realistic preset, the same budget for each, then judged on held-out seeds and fa
 
 Each variant (arm, controller, observer) is one tune (studies/tune/) of its own tuning file, written
 to DIR/<variant>/tune.toml: the evaluation set is two seeds with and without the 1 kg payload,
-fault-free runs and bias faults of 16 and 64 N m on every joint (3 s runs, the shipped campaign's
-length); the held-out set is five other seeds with bias faults of 16 and 64 N m and an incipient
-fault of 64 N m. The study gains (campaign_paper's [set]: the practical regime with k2 = 20,
+fault-free runs and bias faults of 8 and 64 N m on every joint (3 s runs, the shipped campaign's
+length; 8 N m is configuration A's fault in the robustness study, where a noisy estimate shows); the
+held-out set is five other seeds with bias faults of 8, 16 and 64 N m and an incipient fault of 64 N m. The study gains (campaign_paper's [set]: the practical regime with k2 = 20,
 mu = 20, rho2 = 2, eta_g = 0) are written into the base scenario, so that they are the tune's own
 gains ("base") and every tuned field starts from them; the paper's gains (the shipped file, the
 printed regime) run on the held-out set beside them. One LocalCluster serves every tune.
@@ -18,7 +18,7 @@ from pathlib import Path
 from dftc.io.atomic import write_text
 from dftc.io.scenario import shipped
 from dftc.io.toml_out import dumps
-from dftc.studies.regimes import CONTROLLERS, observers
+from dftc.studies.regimes import CONTROLLERS, observers, variant
 
 ARMS = ("paper_config_a", "paper_config_b")
 STUDY_GAINS = {"controller.regime": "practical", "controller.k2": 20.0, "controller.mu": 20.0,
@@ -39,6 +39,8 @@ PARAMS = {
     "momentum": {"observer.bandwidth": {}},
     "truth": {},                  # the true fault: only the detection settings
 }
+TRAIN_FAULTS = {"bias": [8.0, 64.0]}                            # N m, on every joint
+HELD_OUT_FAULTS = {"bias": [8.0, 16.0, 64.0], "incipient": [64.0]}
 FDI = {"fdi.margin": {"low": 1.2, "high": 5.0}, "fdi.filter": {"low": 0.001, "high": 0.05}}
 
 
@@ -52,7 +54,9 @@ def variant_name(arm: str, controller: str, observer: str) -> str:
 
 def write_base(arm: str, folder: Path) -> Path:
     """The shipped arm with the study gains, as a scenario file of its own."""
-    sc = shipped(arm).replace(STUDY_GAINS)
+    # the practical regime as the robustness study and campaigns run it (regimes.variant: the printed
+    # file's switching gains, boundary layer and eta_p give way to the regime's), then the study gains
+    sc = variant(shipped(arm), "dftc", "practical").replace({"name": arm, **STUDY_GAINS})
     path = folder / f"{arm}_study.toml"
     path.parent.mkdir(parents=True, exist_ok=True)
     write_text(path, f"# {arm} with the study gains (docs/ROBUSTNESS.md)\n" + dumps(sc.given))
@@ -67,11 +71,11 @@ def tuning_file(arm: str, controller: str, observer: str, base: str, trials: int
         "set": {"simulation.duration": 3.0, "simulation.control_period": 1e-3, "simulation.dt": 2e-4},
         "axes": {"controller": [controller], "regime": ["practical"], "observer": [observer], "preset": ["realistic"],
                  "uncertainty.payload_mass": [0.0, 1.0], "seed": {"from": 1, "to": 2},
-                 "fault_kind": ["none", "bias"], "fault_magnitude": {"bias": [16.0, 64.0]}, "fault_joint": "all",
+                 "fault_kind": ["none", *TRAIN_FAULTS], "fault_magnitude": TRAIN_FAULTS, "fault_joint": "all",
                  "fault_onset": [1.5]},
         "recovery": {"time": 1.0, "tolerance": 0.1},
-        "held_out": {"seed": {"from": 21, "to": 25}, "fault_kind": ["none", "bias", "incipient"],
-                     "fault_magnitude": {"bias": [16.0, 64.0], "incipient": [64.0]}},
+        "held_out": {"seed": {"from": 21, "to": 25}, "fault_kind": ["none", *HELD_OUT_FAULTS],
+                     "fault_magnitude": HELD_OUT_FAULTS},
         "tune": {"sampler": "tpe", "seed": 1, "trials": trials, "generation": GENERATION, "params": params},
     }
 
@@ -101,6 +105,20 @@ def within(runs: list[dict], delay: float) -> dict:
     judged = [r for r in runs if r["fault_kind"] != "none" and r["faulty_joint"] is not None and r["calibrated"]]
     ok = sum(1 for r in judged if r["detected"] and r["isolated_correctly"] and r["detection_delay"] <= delay)
     return {"successes": ok, "n": len(judged)}
+
+
+def within_by_kind(folder: Path, fault_parameters: dict, delay: float) -> dict:
+    """within() of a held-out set's runs per fault kind, with ``reachable``: the share a perfect
+    estimate could isolate within ``delay`` against the same thresholds (tune/reach.py; None for a
+    kind that is not a function of time alone)."""
+    from dftc.studies.campaign.store import Store
+    from dftc.studies.tune.reach import reachable
+    runs, joints = Store(folder).read("runs").to_pylist(), Store(folder).read("joints").to_pylist()
+    out = {}
+    for kind in dict.fromkeys(r["fault_kind"] for r in runs if r["fault_kind"] != "none"):
+        mine = [r for r in runs if r["fault_kind"] == kind]
+        out[kind] = {**within(mine, delay), "reachable": reachable(mine, joints, fault_parameters, delay)}
+    return out
 
 
 def run_study(out, docs=None, trials: int = TRIALS, workers=None, only=None, log=print, tuned=None) -> dict:
@@ -147,6 +165,8 @@ def run_study(out, docs=None, trials: int = TRIALS, workers=None, only=None, log
                                  "tuned": res["held_out"].get(str(best["number"]), {}).get("objective") if best else None},
                    "held_out": {k: rates(Store(p).read("runs").to_pylist()) for k, p in held.items()},
                    "within_50ms": {k: within(Store(p).read("runs").to_pylist(), 0.05) for k, p in held.items()},
+                   "within_50ms_by_kind": {k: within_by_kind(p, tune.held_out.fault_parameters, 0.05)
+                                           for k, p in held.items()},
                    "wall_s": res["wall_s"], "worker_s": worker_seconds(folder)}
             rows.append(row)
             if log:
@@ -157,7 +177,8 @@ def run_study(out, docs=None, trials: int = TRIALS, workers=None, only=None, log
         logging.getLogger("distributed").setLevel(logging.CRITICAL)    # the workers' last heartbeats
         client.close()
         cluster.close()
-    doc = {"trials": trials, "generation": GENERATION, "variants": rows}
+    doc = {"trials": trials, "generation": GENERATION, "faults": {"train": TRAIN_FAULTS, "held_out": HELD_OUT_FAULTS},
+           "variants": rows}
     write_text(out / "tuning.json", json.dumps(doc, indent=1, default=str) + "\n")
     if docs is not None:
         write_doc(doc, out, Path(docs), tuned)

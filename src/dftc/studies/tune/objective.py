@@ -10,10 +10,12 @@ F (a fault on a joint) and its fault-free runs H:
 * ``estimate``: median over F of the fault estimate's NRMSE;
 * ``detection``: 1 - the share of F detected on the faulty joint and isolated to it;
 * ``delay``: median over F of the detection delay / ``delay_scale`` (a missed fault counts CAP);
-* ``chattering``: median over R of the largest joint's torque frequency / the actuator's bandwidth,
-  where a torque's frequency is that of the sinusoid with its total-variation rate and RMS,
-  TV / (4 sqrt(2) RMS) Hz (TV = 4 A f and RMS = A / sqrt(2) for A sin(2 pi f t)): above 1 the
-  command moves faster than the drive follows;
+* ``chattering``: median over R of the largest joint's chattering amplitude / ``torque_scale``. A
+  torque's chattering amplitude is that of the sinusoid at the actuator's bandwidth f_b with the
+  torque's total-variation rate, TV / (4 f_b) N m (TV = 4 A f for A sin(2 pi f t)): the torque a
+  drive of that bandwidth would have to swing at full speed to make the command's moves. It holds
+  no DC (a held gravity torque costs nothing) and grows with the amplitude of fast moves (a 70 N m
+  noise costs 70 times a 1 N m one, where a frequency, TV / RMS, sees them alike);
 * ``effort``: median over R of the largest joint's torque RMS [N m] (capped at 1e6; weight 0 by default).
 
 Constraints: runs that did not complete (their calibration runs included) and false alarms in
@@ -30,6 +32,7 @@ import numpy as np
 CAP = 10.0
 PENALTY = 100.0
 EFFORT_CAP = 1e6       # N m: the effort term of a run without a finite torque
+TORQUE_SCALE = 10.0    # N m: the chattering amplitude worth one unit of the other terms (tune.torque_scale)
 TERMS = ("recovery", "tracking", "worst_joint", "estimate", "detection", "delay", "chattering", "effort")
 WEIGHTS = {"recovery": 2.0, "tracking": 1.0, "worst_joint": 1.0, "estimate": 0.5, "detection": 1.0, "delay": 0.5,
            "chattering": 0.5, "effort": 0.0}
@@ -54,16 +57,16 @@ def _median(xs) -> float:
     return float(np.median(xs)) if len(xs) else 0.0
 
 
-def frequency(torque_tv: float | None, torque_rms: float | None) -> float | None:
-    """Hz of the sinusoid with this total-variation rate and RMS (None without a torque)."""
-    tv, r = _num(torque_tv), _num(torque_rms)
-    if tv is None or r is None or not r > 0:
-        return None
-    return tv / (4.0 * math.sqrt(2.0) * r)
+def amplitude(torque_tv: float | None, bandwidth: float) -> float | None:
+    """N m: the amplitude of the sinusoid at ``bandwidth`` Hz with this total-variation rate [N m/s]
+    (None without a torque)."""
+    tv = _num(torque_tv)
+    return None if tv is None else max(tv, 0.0) / (4.0 * bandwidth)
 
 
-def terms(runs: list[dict], joints: list[dict], tolerance: float, bandwidth: float, delay_scale: float) -> dict:
-    """The terms (module docstring) of one trial's rows; ``bandwidth`` in Hz."""
+def terms(runs: list[dict], joints: list[dict], tolerance: float, bandwidth: float, delay_scale: float,
+          torque_scale: float = TORQUE_SCALE) -> dict:
+    """The terms (module docstring) of one trial's rows; ``bandwidth`` in Hz, ``torque_scale`` in N m."""
     by_run: dict[int, list[dict]] = {}
     for j in joints:
         by_run.setdefault(j["run_id"], []).append(j)
@@ -78,8 +81,8 @@ def terms(runs: list[dict], joints: list[dict], tolerance: float, bandwidth: flo
 
     chatter = []
     for r in runs:
-        fs = [frequency(j.get("torque_tv"), j.get("torque_rms")) for j in by_run.get(r["run_id"], [])]
-        chatter.append(CAP if not fs or any(f is None for f in fs) else _capped(max(fs) / bandwidth))
+        amps = [amplitude(j.get("torque_tv"), bandwidth) for j in by_run.get(r["run_id"], [])]
+        chatter.append(CAP if not amps or any(a is None for a in amps) else _capped(max(amps) / torque_scale))
     found = [bool(r["detected"]) and bool(r["isolated_correctly"]) for r in faulty]
     delays = [_scaled(r["detection_delay"], delay_scale) if r["detected"] else CAP for r in faulty]
     return {
@@ -124,10 +127,10 @@ def in_time(runs: list[dict], delay: float) -> float | None:
 
 
 def evaluate(runs: list[dict], joints: list[dict], tolerance: float, bandwidth: float, delay_scale: float,
-             weights: dict, objectives: tuple, constraints: dict) -> dict:
+             weights: dict, objectives: tuple, constraints: dict, torque_scale: float = TORQUE_SCALE) -> dict:
     """A trial's result: its terms, its objective, its constraints, the values told to the sampler, and
     the share of faults detected and isolated within ``delay_scale`` (``in_time``)."""
-    t = terms(runs, joints, tolerance, bandwidth, delay_scale)
+    t = terms(runs, joints, tolerance, bandwidth, delay_scale, torque_scale)
     v = violations(runs, constraints)
     j = weighted(t, weights)
     feasible = v["violation"] == 0.0

@@ -17,12 +17,12 @@ from dftc.io.schema import MAX_SEED, ScenarioError, integer, num, show
 from dftc.io.scenario import name_or_file, packaged, read_toml
 from dftc.studies.campaign.model import RESERVED, STANDARD, Campaign
 from dftc.studies.campaign.spec import _PATH, from_dict as campaign_from_dict
-from dftc.studies.tune.objective import NO_LIMIT, TERMS, WEIGHTS
+from dftc.studies.tune.objective import NO_LIMIT, TERMS, TORQUE_SCALE, WEIGHTS
 from dftc.studies.tune.ranges import declared_range, fit_range, start_value
 
 SAMPLERS = ("tpe", "cmaes", "nsga2", "random")
 TUNE_KEYS = {"sampler", "seed", "trials", "generation", "params", "objective", "constraints", "held_out_trials",
-             "delay_scale"}
+             "delay_scale", "torque_scale"}
 OBJECTIVE_KEYS = {"weights", "objectives"}
 # faulty_false_alarms: false alarms in the faulty runs (healthy joints, or the faulty one before its onset)
 CONSTRAINT_KEYS = {"false_alarms": 0, "diverged": 0, "faulty_false_alarms": NO_LIMIT}
@@ -61,6 +61,7 @@ class Tune:
     constraints: dict             # most diverged runs, most false alarms in fault-free and in faulty runs
     held_out_trials: int          # trials of the Pareto front checked on the held-out set
     delay_scale: float            # s: the detection delay that costs as much as one unit of the other terms
+    torque_scale: float = TORQUE_SCALE   # N m: the chattering amplitude that costs as much
     source: str = "<dict>"
     raw: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -76,7 +77,8 @@ class Tune:
                 "params": [p.as_dict() for p in self.params], "sampler": self.sampler, "seed": self.seed,
                 "trials": self.trials, "generation": self.generation, "weights": self.weights,
                 "objectives": list(self.objectives), "constraints": self.constraints,
-                "held_out_trials": self.held_out_trials, "delay_scale": self.delay_scale}
+                "held_out_trials": self.held_out_trials, "delay_scale": self.delay_scale,
+                "torque_scale": self.torque_scale}
 
     def digest(self) -> str:
         """sha256 of everything that decides the trials and their results."""
@@ -212,7 +214,8 @@ def from_dict(raw: dict, source: str = "<dict>") -> Tune:
     params = tuple(_param(f"tune.params.{p}", p, v, train) for p, v in flat.items())
     return Tune(train.name, train, held, params, sampler, seed, trials, generation, weights, objectives, constraints,
                 integer(1, 100)("tune.held_out_trials", tune.get("held_out_trials", 5)),
-                float(num(1e-6, 3600.0)("tune.delay_scale", tune.get("delay_scale", 0.05))), source, raw)
+                float(num(1e-6, 3600.0)("tune.delay_scale", tune.get("delay_scale", 0.05))),
+                float(num(1e-6, 1e6)("tune.torque_scale", tune.get("torque_scale", TORQUE_SCALE))), source, raw)
 
 
 def _flatten_params(data: dict) -> dict:

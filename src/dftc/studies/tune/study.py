@@ -1,7 +1,10 @@
 """The Optuna study of a tune, asked and told in fixed generations, rebuilt by replay.
 
 Generation g asks its trials from a sampler seeded by (tune.seed, g) on the trials told before it,
-then the trials are evaluated and told in trial order. The study lives in memory: on resume it is
+then the trials are evaluated and told in trial order. Trial 0 is the file's own gains (each tuned
+field's value in the campaign's first run, where it lies in its range; the sampler draws the
+others), so that the sampler knows from the first generation on where the file stands; TPE models
+from the second generation on (its startup is one generation). The study lives in memory: on resume it is
 rebuilt by replaying every finished generation (same asks, checked against the proposals on disk,
 same tells), so the sampler's state, CMA-ES's included, is the one an uninterrupted tune had, and
 the same file and seed give the same trials whatever the workers' order or where a tune stopped.
@@ -36,7 +39,7 @@ def sampler(tune, g: int):
     if tune.sampler == "random":
         return optuna.samplers.RandomSampler(seed=s)
     if tune.sampler == "tpe":
-        return optuna.samplers.TPESampler(seed=s, n_startup_trials=max(10, tune.generation))
+        return optuna.samplers.TPESampler(seed=s, n_startup_trials=tune.generation)
     if tune.sampler == "nsga2":
         return optuna.samplers.NSGAIISampler(seed=s, population_size=tune.generation)
     # CMA-ES starts from the middle of the ranges, in log where a range is drawn in log
@@ -61,6 +64,9 @@ def ask(study, tune, g: int) -> list:
     study.sampler = sampler(tune, g)
     dist = distributions(tune)
     n = min(tune.generation, tune.trials - g * tune.generation)
+    start = {p.path: p.start for p in tune.params if p.start is not None}
+    if g == 0 and start:
+        study.enqueue_trial(start)
     return [study.ask(fixed_distributions=dist) for _ in range(n)]
 
 

@@ -37,5 +37,5 @@ def result_of(tune, c, store: Store, number, params: dict) -> dict:
 def result_from(tune, c, runs: list[dict], joints: list[dict], number, params: dict) -> dict:
     """A trial's result (objective.evaluate) from its rows, in run-id order."""
     res = objective.evaluate(runs, joints, c.recovery["tolerance"], actuator_bandwidth(c), tune.delay_scale,
-                             tune.weights, tune.objectives, tune.constraints)
+                             tune.weights, tune.objectives, tune.constraints, tune.torque_scale)
     return {"number": number, "params": params, "runs": len(runs), **res}
