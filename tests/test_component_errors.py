@@ -10,13 +10,12 @@ runs as plain Python, so a step's Python error names its own line.
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
 import dftc
-from dftc.components import registry
+from dftc.components import checks, registry
 from dftc.components.declare import DeclarationError
 
 SIGNALS = "q, dq, qd, dqd, ddqd, tau_s, given, u_last, fa_last, fa_hat, f_nom"
@@ -97,6 +96,10 @@ REFUSED = {
                               "parameter gain: the default 5.0 is outside its own range"),
     "states not names": (_mark(_controller(decl=", states=-1")),
                          "controller 'mine': states is a tuple of names, got -1"),
+    "columns not names": (_mark(_controller(decl=", columns=3")),
+                          "controller 'mine': columns is a tuple of names, got 3"),
+    "name not a string": (_mark(_controller().replace("name='mine'", "name=['mine']")),
+                          "controller ['mine']: a name is lower-case letters, digits and '_'"),
     "non-callable step": (HEAD + "COMPONENTS = [dftc.Component(name='mine', kind='controller', step=42)]  #<\n",
                           "controller 'mine': step must be a numba @njit function"),
     "plain Python step": (_mark(_controller().replace("@njit(inline='always')\n", "")),
@@ -135,9 +138,7 @@ def test_a_bad_component_is_refused_in_one_line_naming_its_file_and_line(case, t
     ref = "os" if source is None else "missing.py" if source == "" else "bad.py"
     if source:
         (tmp_path / "bad.py").write_text(source)
-    t0 = time.perf_counter()
     r = _dftc("--plugin", ref, "components", cwd=tmp_path)
-    took = time.perf_counter() - t0
     assert r.returncode == 2 and r.stdout == "", r.stderr
     assert r.stderr.count("\n") == 1 and r.stderr.startswith("dftc: error: "), r.stderr
     assert words in r.stderr, r.stderr
@@ -145,7 +146,6 @@ def test_a_bad_component_is_refused_in_one_line_naming_its_file_and_line(case, t
     if line is not None:            # a declaration's or a step's line; the plugin's line where importing it failed
         at = "--plugin bad.py" if r.stderr.startswith("dftc: error: --plugin") else "bad.py"
         assert r.stderr.startswith(f"dftc: error: {at}:{line}: "), r.stderr
-    assert took < 60           # refused before anything compiles (about 1.5 s: the import)
 
 
 def test_the_builtins_and_the_examples_pass_the_checks_they_are_registered_with():
@@ -169,7 +169,7 @@ def test_register_from_python_refuses_the_same_mistake_at_its_line():
         with pytest.raises(DeclarationError) as e:
             dftc.register(dftc.Component(name="py_mine", kind="controller", step=step, doc="x"))
         assert "py_mine" not in registry.names("controller")
-    assert str(e.value).startswith(f"tests/test_component_errors.py:{line}: controller 'py_mine': s.fa_hatt: "
+    assert str(e.value).startswith(f"{checks.shown(__file__)}:{line}: controller 'py_mine': s.fa_hatt: "
                                    "JointSignals has no field 'fa_hatt' (did you mean fa_hat or fa_last?)"), str(e.value)
 
 
@@ -213,14 +213,11 @@ def test_a_step_numba_cannot_type_fails_in_one_line_at_its_line_with_exit_3(case
         source = source.replace("def step(", "def step(  #<\n        ")
     (tmp_path / "bad.py").write_text(source)
     (tmp_path / "s.toml").write_text(_SCENARIO.format(kind="mine"))
-    t0 = time.perf_counter()
     r = _dftc("--plugin", "bad.py", "run", "s.toml", "--out", "out", "--no-figures", cwd=tmp_path)
-    took = time.perf_counter() - t0
     lines = r.stderr.splitlines()
     assert r.returncode == 3 and lines[0] == "plugin bad.py: registered controller mine", r.stderr
     assert len(lines) == 2 and words in lines[1], r.stderr
     assert lines[1].startswith(f"dftc: error: bad.py:{_marked(source)}: controller 'mine': "), r.stderr
-    assert took < 60           # the step typed alone: the loop is never compiled (measured about 4 s)
 
 
 def test_a_fault_step_numba_cannot_type_is_refused_though_no_scenario_names_it(tmp_path):

@@ -64,7 +64,6 @@ def rerun_uncompiled(argv: list[str], in_process: bool) -> int | None:
     if in_process:
         return subprocess.call(cmd, env=env)
     os.execve(sys.executable, cmd, env)       # the process becomes the new one
-    return None
 
 
 def load_plugins(refs: list[str]) -> None:

@@ -36,6 +36,15 @@ RECORDED = ("x1_hat", "x2_hat", "delta_hat", "g_hat", "e2", "s_p", "s_v")   # st
 _NAME = re.compile(r"[a-z][a-z0-9_]{0,39}")
 
 
+
+def short(v, width: int = 40) -> str:
+    """repr(v) on one line, cut to ``width`` characters (io.textio.show, which this layer may not import)."""
+    try:
+        text = " ".join(repr(v).split())
+    except Exception:            # noqa: BLE001 (a value whose repr fails still gets a message)
+        text = f"<{type(v).__name__}>"
+    return text if len(text) <= width else text[:width - 3] + "..."
+
 def _compiled(fn) -> bool:
     """A numba function (or, with NUMBA_DISABLE_JIT, the plain function numba then hands back)."""
     from numba.core import config
@@ -207,14 +216,12 @@ class Component:
         object.__setattr__(self, "origin", _caller())
         for name in ("params", "states", "weights", "beside"):
             object.__setattr__(self, name, _as_tuple(getattr(self, name)))
-        if not isinstance(self.params, tuple) or not all(isinstance(p, Param) for p in self.params):
-            pass                            # check() refuses it
-        elif self.columns is None:
+        if self.columns is None and isinstance(self.params, tuple) and all(isinstance(p, Param) for p in self.params):
             cols = []
             for p in self.params:
                 cols += [f"{p.name}[{i}]" for i in range(p.width)] if p.type == "vector" else [p.name] * p.width
             object.__setattr__(self, "columns", tuple(cols))
-        else:
+        elif self.columns is not None:
             object.__setattr__(self, "columns", _as_tuple(self.columns))
         if self.table is None:
             object.__setattr__(self, "table", f"faults.{self.name}" if self.kind == "fault" else
@@ -244,12 +251,11 @@ class Component:
             raise DeclarationError(f"{what}: step must be a numba @njit function (it runs inside the compiled loop)")
         if self.update is not None and (self.kind != "observer" or not _compiled(self.update)):
             raise DeclarationError(f"{what}: only an observer has an update, a numba @njit function")
-        for name, kind in (("params", "dftc.Param declarations"), ("states", "names"), ("weights", "names"),
-                           ("beside", "observer names")):
+        for name, kind in (("params", "dftc.Param declarations"), ("columns", "names"), ("states", "names"),
+                           ("weights", "names"), ("beside", "observer names")):
             v = getattr(self, name)
             if not isinstance(v, tuple) or not all(isinstance(p, Param if name == "params" else str) for p in v):
-                got = repr(v) if len(repr(v)) <= 60 else repr(v)[:57] + "..."
-                raise DeclarationError(f"{what}: {name} is a tuple of {kind}, got {got}")
+                raise DeclarationError(f"{what}: {name} is a tuple of {kind}, got {short(v, 60)}")
         names = [p.name for p in self.params]
         if len(set(names)) != len(names):
             raise DeclarationError(f"{what}: a parameter is declared twice")

@@ -76,13 +76,10 @@ class FaultTable:
 
     def compiled(self, dt: float, slots) -> tuple:
         """The tuple ``add_fault_torques`` takes, for plant steps of ``dt``, with the user faults' ``slots``
-        (engine/generate.py Loops.fault_slots: their addresses) at its end, item SLOTS_AT."""
+        (engine/generate.py Loops.fault_slots: their addresses) at its end."""
         steps = np.array([onset_step(o, dt) for o in self.onset], dtype=np.int64)
         return (self.joint, self.onset, steps, self.kind, self.acts, self.params, self.state.copy(),
                 *self.constants(), self.code, self.consts, self.code_offsets, self.const_offsets, slots)
-
-
-SLOTS_AT = 13          # FaultTable.compiled(): the user faults' slot addresses come after the 13 arrays
 
 
 def onset_step(onset: float, dt: float) -> int:
@@ -97,7 +94,7 @@ def onset_step(onset: float, dt: float) -> int:
 
 
 @njit(cache=True)
-def fault_torque(kind, p, x, k, prog, t, s, q, dq, tau, faults):
+def fault_torque(kind, p, x, k, prog, t, s, q, dq, tau, slots):
     """Replaced by the registered faults' dispatch (engine/generate.py) before anything runs."""
     raise RuntimeError("dftc: the fault dispatch is compiled by dftc.engine.generate.loops()")
 
@@ -109,11 +106,11 @@ def add_fault_torques(faults, step, t, q, dq, tau):
     Faults on the command act first, in the listed order; added faults are then added (each
     fault reads its own joint only).
     """
-    joint, onset, onset_k, kind, acts, params, state, is_const, value, code, consts, co, ko = faults[:SLOTS_AT]
+    joint, onset, onset_k, kind, acts, params, state, is_const, value, code, consts, co, ko, slots = faults
     prog = (is_const, value, code, consts, co, ko)
     for first in (1, 0):
         for k in range(joint.shape[0]):
             if acts[k] == first and step >= onset_k[k]:
                 j = joint[k]
                 tau[j] = fault_torque(kind[k], params[k], state[k], k, prog, t, max(t - onset[k], 0.0), q[j], dq[j],
-                                      tau[j], faults)
+                                      tau[j], slots)

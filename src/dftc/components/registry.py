@@ -23,7 +23,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 
 from dftc.components import centralized, dsmo, dual_loop, fault_library, pid, smc, torque_sensor
-from dftc.components.declare import KINDS, Component, DeclarationError
+from dftc.components.declare import KINDS, Component, DeclarationError, short
 
 ENTRY_POINTS = "dftc.components"
 BUILTIN = (dsmo.COMPONENT, torque_sensor.COMPONENT, centralized.ORACLE, centralized.MOMENTUM, centralized.TRUTH,
@@ -38,19 +38,15 @@ _loading = False                    # a plugin is being imported
 _entry_points_loaded = False
 
 
-def _short(v) -> str:
-    text = repr(v)
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
 def _registered(c) -> bool:
     """``c`` is a Component registered already, as itself."""
-    return isinstance(c, Component) and _registry.get(c.kind, {}).get(c.name) is c
+    return (isinstance(c, Component) and isinstance(c.kind, str) and isinstance(c.name, str)
+            and _registry.get(c.kind, {}).get(c.name) is c)     # a name of another type: check() refuses it
 
 
 def _add(c: Component, replace: bool = False) -> Component:
     if not isinstance(c, Component):
-        raise DeclarationError(f"register: expected a dftc.Component, got {type(c).__name__} {_short(c)}")
+        raise DeclarationError(f"register: expected a dftc.Component, got {type(c).__name__} {short(c)}")
     c.check()
     have = _registry[c.kind].get(c.name)
     at = f"{c.origin}: " if c.origin else ""
@@ -186,10 +182,10 @@ def load_plugin(ref: str) -> tuple[Component, ...]:
 def _add_listed(listed, what: str) -> None:
     """Register a plugin's or an entry point's list of components, refusing what is no Component."""
     if not isinstance(listed, (list, tuple)):
-        raise DeclarationError(f"{what} is a list of dftc.Component, got {type(listed).__name__} {_short(listed)}")
+        raise DeclarationError(f"{what} is a list of dftc.Component, got {type(listed).__name__} {short(listed)}")
     for i, c in enumerate(listed):
         if not isinstance(c, Component):
-            raise DeclarationError(f"{what}[{i}] is {type(c).__name__} {_short(c)}, not a dftc.Component")
+            raise DeclarationError(f"{what}[{i}] is {type(c).__name__} {short(c)}, not a dftc.Component")
         if not _registered(c):
             _add(c)
 

@@ -27,7 +27,6 @@ from dftc.engine.probe import allocates as _allocates
 from dftc.engine.layout import Layout
 from dftc.engine import slots as S
 from dftc.engine.slots import SLOTS
-from dftc.components.faults import SLOTS_AT as FAULT_SLOTS_AT
 
 _SIG = "(p, x, s, m, b, kf, kg, kpo, kpc, Ts)"
 
@@ -160,14 +159,14 @@ def dispatch_source(lay: Layout, faults, slotted: bool = False) -> tuple[str, di
             lines.append(f"        return {slot_call('step', S.CONTROL + j, SLOTS + j)}, Ts)")
     lines.append("    return np.nan")
     lines.append("")
-    lines.append("def fault_torque(kind, p, x, k, prog, t, s, q, dq, tau, faults):")
+    lines.append("def fault_torque(kind, p, x, k, prog, t, s, q, dq, tau, slots):")
     for i, c in enumerate(faults):
         lines.append(f"    {'if' if i == 0 else 'elif'} kind == {i}:")
         lines.append(f"        return {fn(c, 'step')}(p, x, k, prog, t, s, q, dq, tau)")
     if slotted:
         for j in range(SLOTS):
             lines.append(f"    elif kind == {len(faults) + j}:")
-            lines.append(f"        return call_fault(fault_at(faults[{FAULT_SLOTS_AT}][{j}]), "
+            lines.append(f"        return call_fault(fault_at(slots[{j}]), "
                          "p, x, k, prog, t, s, q, dq, tau)")
     lines.append("    return np.nan")
     return "\n".join(lines) + "\n", names

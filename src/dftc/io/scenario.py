@@ -338,8 +338,9 @@ def loads(text_: str, source: str = "<string>") -> Scenario:
     """Read and validate a scenario from TOML text (``Scenario.to_toml``), at most MAX_FILE_BYTES."""
     if not isinstance(text_, str):
         raise ScenarioError(f"scenario: expected TOML text (str), got {type(text_).__name__}")
-    if len(text_.encode("utf-8", "surrogatepass")) > MAX_FILE_BYTES:
-        raise ScenarioError(f"scenario: at most {MAX_FILE_BYTES} bytes of TOML, got {len(text_)} characters")
+    size = len(text_.encode("utf-8", "surrogatepass"))
+    if size > MAX_FILE_BYTES:
+        raise ScenarioError(f"scenario: at most {MAX_FILE_BYTES} bytes of TOML, got {size}")
     return from_dict(parse_toml(text_, "scenario"), source)
 
 

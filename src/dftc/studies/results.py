@@ -61,12 +61,13 @@ def joint_rows(m: dict) -> list[list[str]]:
     """One row of text per joint of metrics ``m`` (metrics.json): fault onset, tracking RMSE
     before and after the onset, estimate NRMSE, detection delay and first alarm."""
     det = m.get("detection")
+    faulty_run = any(j["fault_onset"] is not None for j in m["joints"])
     rows = []
     for k, j in enumerate(m["joints"]):
         pre, post = j["tracking_rmse_pre"], j["tracking_rmse_post"]
         onset = j["fault_onset"]
         if onset is None:
-            nrmse = f"{NONE} no fault" if not m.get("faulty_run") else f"{NONE} healthy joint"
+            nrmse = f"{NONE} no fault" if not faulty_run else f"{NONE} healthy joint"
         elif j["fault_estimate_nrmse"] is not None:
             nrmse = _num(j["fault_estimate_nrmse"])
         elif j["tracking_rmse_post"] is None:
@@ -74,7 +75,7 @@ def joint_rows(m: dict) -> list[list[str]]:
         else:
             nrmse = f"{NONE} fault is 0 after onset"
         if det is None:
-            delay = alarm = f"{NONE} {'no fault' if not m.get('faulty_run') else 'not run (--no-detection)'}"
+            delay = alarm = f"{NONE} {'no fault' if not faulty_run else 'not run (--no-detection)'}"
         elif "skipped" in det:
             delay = alarm = f"{NONE} not calibrated"
         else:
@@ -98,7 +99,6 @@ HEADER = ["joint", "fault onset", "RMSE pre [rad]", "RMSE post [rad]", "estimate
 
 def joint_table(m: dict) -> str:
     """The per-joint table ``dftc run`` prints for one run's metrics ``m``, and a line on its detection."""
-    m = {**m, "faulty_run": any(j["fault_onset"] is not None for j in m["joints"])}
     rows = [HEADER, *joint_rows(m)]
     width = [max(len(r[c]) for r in rows) for c in range(len(HEADER))]
     lines = ["  ".join(cell.ljust(w) for cell, w in zip(r, width)).rstrip() for r in rows]

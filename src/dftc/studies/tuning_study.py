@@ -19,10 +19,9 @@ from dftc.io.atomic import write_text
 from dftc.io.scenario import shipped
 from dftc.io.toml_out import dumps
 from dftc.studies.regimes import CONTROLLERS, observers, variant
+from dftc.studies.robustness_cases import STUDY_GAINS   # the gains of docs/ROBUSTNESS.md, on the practical regime
 
 ARMS = ("paper_config_a", "paper_config_b")
-STUDY_GAINS = {"controller.regime": "practical", "controller.k2": 20.0, "controller.mu": 20.0,
-               "controller.rho2": 2.0, "controller.eta_g": 0.0}
 TRIALS = 24                   # per variant: three generations of eight (make tuning within about an hour)
 GENERATION = 8
 DFTC = {"controller.k2": {}, "controller.mu": {}, "controller.rho2": {}, "controller.rho1": {},

@@ -23,7 +23,7 @@ from matplotlib.patches import Rectangle  # noqa: E402
 
 from dftc.io.atomic import replacing  # noqa: F401
 from dftc.figures.plots import DPI, WIDTH_IN  # noqa: F401
-from dftc.studies.campaign.summary import STANDARD, axis_order  # noqa: F401
+from dftc.studies.campaign.summary import STANDARD, axis_order
 
 INSIDE = ("seed", "fault_magnitude", "fault_joint", "fault_kind", "controller")   # drawn within one figure
 UNITS = {"value": "N m", "amplitude": "N m", "limit": "N m", "k": ""}

@@ -29,9 +29,10 @@ def estimate(value, faulty_joint, completed: bool, post_start, t_end, duration, 
         return None
     if faulty_joint is None:
         return NO_FAULT
-    empty = _empty(f"post window [onset + {POST_DELAY:g} s, end]", post_start, t_end, duration, onset)
+    window = f"post window [onset + {POST_DELAY:g} s, end]"
+    empty = _empty(window, post_start, t_end, duration, onset)
     if empty:
-        return f"diverged before its {empty.split(' empty')[0]}" if not completed else empty
+        return f"diverged before its {window}" if not completed else empty
     if not completed:
         return "not finite: the run diverged"
     return "the fault is zero over the post window (the NRMSE divides by its RMS)"
@@ -41,9 +42,10 @@ def recovery(value, completed: bool, start: float, t_end, duration, onset, recov
     """Why ``recovery_error`` (max |q_d - q| from ``start`` = onset + recovery.time on) is null."""
     if value is not None:
         return None
-    empty = _empty(f"recovery window [onset + {recovery_time:g} s, end]", start, t_end, duration, onset)
+    window = f"recovery window [onset + {recovery_time:g} s, end]"
+    empty = _empty(window, start, t_end, duration, onset)
     if empty:
-        return f"diverged before its {empty.split(' empty')[0]}" if not completed else empty
+        return f"diverged before its {window}" if not completed else empty
     return "not finite: the run diverged"
 
 

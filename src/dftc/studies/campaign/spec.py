@@ -89,10 +89,6 @@ def _axis(where: str, v, check, continuous: bool, integers: bool = False) -> Axi
     raise ScenarioError(f"{where}: expected {what}, got {show(v)}")
 
 
-def _choice(options, plugins: bool = False):
-    return choice(*options, plugins=plugins)
-
-
 def _unknown(where: str, key: str, allowed, what: str = "key") -> ScenarioError:
     """'where.key: unknown key (did you mean ...?); allowed: ...' naming the campaign's own keys."""
     return ScenarioError(f"{where + '.' if where else ''}{key}: unknown {what}{near(key, allowed)}; "
@@ -136,11 +132,11 @@ def _is_sampler(path, v) -> bool:
 def _axes(data, random: bool) -> tuple[dict, tuple]:
     if not isinstance(data, dict):
         raise ScenarioError(f"axes: expected a table, got {show(data)}")
-    checks = {"controller": _choice(controllers(), True), "observer": _choice((*observers(), *LEVEL_ALIASES), True),
-              "regime": _choice(REGIMES),
-              "gains": _choice(GAINS),
-              "preset": _choice(realism.PRESETS_NAMES), "seed": integer(0, MAX_SEED),
-              "fault_kind": _choice(FAULT_KINDS), "fault_joint": _joint, "fault_onset": num(0.0, 3600.0)}
+    checks = {"controller": choice(*controllers(), plugins=True),
+              "observer": choice(*observers(), *LEVEL_ALIASES, plugins=True),
+              "regime": choice(*REGIMES), "gains": choice(*GAINS),
+              "preset": choice(*realism.PRESETS_NAMES), "seed": integer(0, MAX_SEED),
+              "fault_kind": choice(*FAULT_KINDS), "fault_joint": _joint, "fault_onset": num(0.0, 3600.0)}
     axes, paths = {}, []
     std = {k: data[k] for k in STANDARD if k in data}
     rest = {k: v for k, v in data.items() if k not in STANDARD}
@@ -276,7 +272,7 @@ def from_dict(raw: dict, source: str = "<dict>") -> Campaign:
     if len(name) > 100:
         raise ScenarioError(f"name: at most 100 characters, got {len(name)}")
     description = text()("description", raw["description"]) if "description" in raw else ""
-    mode = _choice(MODES)("mode", raw.get("mode", "grid"))
+    mode = choice(*MODES)("mode", raw.get("mode", "grid"))
     random = mode == "random"
     if random and "samples" not in raw:
         raise ScenarioError("samples: required with mode = 'random' (how many runs to draw)")
