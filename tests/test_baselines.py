@@ -104,8 +104,8 @@ def test_practical_preset_fills_only_what_the_table_does_not_write():
     for k, v in PRACTICAL.items():
         if k != "rho2":
             assert ct[k] == v
-    v = variant(shipped("paper_config_a"), "dftc_nocomp", "practical", "oracle")
-    assert v.controller["compensate"] is False and v.observer["level"] == "oracle"
+    v = variant(shipped("paper_config_a"), "dftc_nocomp", "practical", "model_based")
+    assert v.controller["compensate"] is False and v.observer["level"] == "model_based"
     assert all(v.controller[k] == x for k, x in PRACTICAL.items())
     assert from_dict(v.to_dict()).controller == v.controller      # round trip
 
@@ -118,7 +118,7 @@ def test_variants_keep_the_gains_a_practical_file_writes():
     raw["controller"] = {"regime": "practical", **own, "k2": 150.0}
     sc = from_dict(raw)
     for controller in ("dftc", "dftc_nocomp"):
-        for observer in ("local", "torque_sensor", "oracle"):
+        for observer in ("local", "torque_sensor", "model_based"):
             for faults in (True, False):
                 v = variant(sc, controller, "practical", observer, faults)
                 assert {k: v.controller[k] for k in own} == own, (controller, observer)

@@ -122,11 +122,11 @@ def test_envelope_beyond_range_and_kinds_without_a_magnitude():
     assert none["passes"] is True and none["key"]["fault_joint"] is None
     # one envelope per joint x controller (and observer, which is in the key)
     rows = [*_seeds(10, 10), *_seeds(10, 0, joint=2), *_seeds(10, 10, controller="pid"),
-            *_seeds(10, 10, observer="oracle", magnitude=2.0)]
+            *_seeds(10, 10, observer="model_based", magnitude=2.0)]
     doc = S.summarize(rows, META)
     assert len(doc["envelope"]) == 4
     assert _entry(doc, fault_joint=2)["envelope"] is None
-    assert _entry(doc, observer="oracle")["envelope"] == 2.0
+    assert _entry(doc, observer="model_based")["envelope"] == 2.0
 
 
 # ----------------------------------------------------------------------------- rates
@@ -197,7 +197,7 @@ def test_breakdown_is_sorted_deterministic_and_json_safe():
 
 def test_figures_and_report_hold_the_envelope(tmp_path):
     rows = []
-    for obs in ("local", "oracle"):
+    for obs in ("local", "model_based"):
         for ctl in ("dftc", "pid"):
             for j in (1, 2):
                 for m, k in ((1.0, 5), (2.0, 5 if ctl == "dftc" else 4), (8.0, 2)):
@@ -210,7 +210,7 @@ def test_figures_and_report_hold_the_envelope(tmp_path):
         r["base"] = "arms/my arm.toml"
     doc = S.summarize(rows, META)
     paths = heatmap.figures(doc, tmp_path / "figures")
-    assert [p.name for p in paths] == ["recovery_arms-my-arm.toml_local.png", "recovery_arms-my-arm.toml_oracle.png"]
+    assert [p.name for p in paths] == ["recovery_arms-my-arm.toml_local.png", "recovery_arms-my-arm.toml_model_based.png"]
     for p in paths:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 20_000
     with pytest.raises(ValueError, match="observer"):
@@ -221,9 +221,9 @@ def test_figures_and_report_hold_the_envelope(tmp_path):
     # envelope (first failure: its recovery rate), one column per controller
     assert "| kind | magnitudes tested (mildest … most severe) | joint | observer | dftc | pid |" in text
     assert "| bias | value 1 … 8 N m (3) | 1 | local | 2 (8: 40 %) | 1 (2: 80 %) |" in text
-    assert "| saturation | limit 20 … 5 N m (2) | 2 | oracle | 20 (5: 20 %) | 20 (5: 20 %) |" in text
-    assert "| stuck | 1 | local | fails 60 % | fails 60 % |" in text and "| none | — | oracle | passes 100 % |" in text
-    assert "(figures/recovery_arms-my-arm.toml_oracle.png)" in text and "`make campaign`" in text
+    assert "| saturation | limit 20 … 5 N m (2) | 2 | model_based | 20 (5: 20 %) | 20 (5: 20 %) |" in text
+    assert "| stuck | 1 | local | fails 60 % | fails 60 % |" in text and "| none | — | model_based | passes 100 % |" in text
+    assert "(figures/recovery_arms-my-arm.toml_model_based.png)" in text and "`make campaign`" in text
     o = doc["overall"]
     assert f"{o['recovery']['successes']} of {o['runs']} runs" in text
 

@@ -22,7 +22,7 @@ from helpers import run_main, to_toml
 
 ONSET = 1.5
 DURATION = 3.0      # post window [2.5 s, 3 s]
-CENTRALIZED = ("oracle", "momentum", "truth")   # the observer levels handed a value by the centralized unit
+CENTRALIZED = ("model_based", "momentum", "truth")   # the observer levels handed a value by the centralized unit
 
 
 def short_raw() -> dict:
@@ -262,7 +262,7 @@ def test_document_from_made_up_rows():
     assert text.startswith("# Evaluation")
     assert "make evaluation" in text and "dftc evaluate --out out/evaluation --docs docs" in text
     assert "## Choosing a controller for a modular arm" in text
-    assert "`computed_torque`, **centralized**" in text and "`oracle`, **centralized**" in text
+    assert "`computed_torque`, **centralized**" in text and "`model_based`, **centralized**" in text
     assert "27 of 28 criteria met" in text
     assert text.count("**not met**") == 1
     for name in results:

@@ -105,7 +105,7 @@ def test_a_step_that_allocates_is_found_and_compiles_the_loop_with_reference_cou
 
 
 def test_the_builtins_keep_their_codes_and_a_name_is_taken_once(plugins):
-    assert registry.names("observer") == ("local", "torque_sensor", "oracle", "momentum", "truth",
+    assert registry.names("observer") == ("local", "torque_sensor", "model_based", "momentum", "truth",
                                           "disturbance_observer")
     assert registry.names("controller") == ("dftc", "pid", "computed_torque", "smc", "super_twisting")
     assert registry.names("fault")[-1] == "dead_zone" and registry.code("fault", "expression") == 0
@@ -272,7 +272,7 @@ def test_the_command_line_runs_validates_and_compares_user_components(tmp_path):
     assert lines[3:] == ["dftc: error: components.super_twisting.alpha: must be <= 1e+06, got 1e+09"]
     r = subprocess.run([sys.executable, "-m", "dftc", "validate", str(good)], capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr == ("dftc: error: observer.level: must be one of 'local', 'torque_sensor', "
-                                              "'oracle', 'momentum', 'truth', 'model_based', got 'disturbance_observer' "
+                                              "'model_based', 'momentum', 'truth', 'oracle', got 'disturbance_observer' "
                                               "(a component of a plugin? pass --plugin FILE)\n")
     r = subprocess.run([sys.executable, "-m", "dftc", "--plugin", str(tmp_path / "none.py"), "validate", str(good)],
                        capture_output=True, text=True)

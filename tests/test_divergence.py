@@ -135,9 +135,9 @@ def test_a_non_finite_fault_stops_the_run_and_keeps_what_came_before(name, expre
     assert np.all(np.delete(tr.f_a[k0], j) == 0.0)
 
 
-@pytest.mark.parametrize("variant", [{"observer.level": "torque_sensor"}, {"observer.level": "oracle"},
+@pytest.mark.parametrize("variant", [{"observer.level": "torque_sensor"}, {"observer.level": "model_based"},
                                      {"controller.kind": "computed_torque"}, {"controller.kind": "pid"}],
-                         ids=["torque_sensor", "oracle", "computed_torque", "pid"])
+                         ids=["torque_sensor", "model_based", "computed_torque", "pid"])
 def test_observer_levels_and_centralized_controllers_stop_cleanly(variant):
     tr = sim.simulate(faulted("config_b", "1/0").replace(variant))
     assert not tr.completed and tr.steps == onset_step(ONSET, DT) + 1

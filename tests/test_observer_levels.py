@@ -1,5 +1,5 @@
 """Observer information levels: local (the DSMO), torque_sensor (motor-side momentum observer on
-the module's own output torque) and oracle (centralized, full model)."""
+the module's own output torque) and model_based (centralized, full model)."""
 import numpy as np
 import pytest
 
@@ -89,12 +89,12 @@ def test_local_estimate_carries_the_coupling():
     assert np.max(np.abs(tr.f_a_hat[after, 1])) > 0.05 * np.max(np.abs(tr.f_a[after, 0]))
 
 
-def test_oracle_follows_a_bias_through_a_first_order_lag():
+def test_model_based_follows_a_bias_through_a_first_order_lag():
     """Centralized observer with the full model, under a smooth controller (PID): the estimate is
     the bias through 1 - exp(-K t) to within 1 % of it plus one sample of that curve's initial slope
     (K Ts F: the estimate starts a sample late), and the healthy joint's stays near zero."""
     F, onset = 8.0, 1.5
-    sc = _scenario("paper_config_a", "oracle", duration=2.0, controller="pid",
+    sc = _scenario("paper_config_a", "model_based", duration=2.0, controller="pid",
                    fault={"joint": 1, "onset": onset, "kind": "bias", "value": F})
     tr = simulate(sc)
     K = sc.observer["bandwidth"]
@@ -105,8 +105,8 @@ def test_oracle_follows_a_bias_through_a_first_order_lag():
     assert np.max(np.abs(tr.f_a_hat[tr.t >= 1.0, 1])) <= 0.01 * F
 
 
-def test_oracle_under_hard_switching_is_within_the_goal():
-    tr = simulate(_scenario("paper_config_a", "oracle", duration=8.0))
+def test_model_based_under_hard_switching_is_within_the_goal():
+    tr = simulate(_scenario("paper_config_a", "model_based", duration=8.0))
     assert joint_metrics(tr)[0]["fault_estimate_nrmse"] <= 0.05
 
 
@@ -194,18 +194,18 @@ def test_bandwidth_limit_applies_only_to_the_levels_that_use_it():
 
 
 def test_the_dsmo_runs_beside_the_estimating_observer():
-    """At the torque-sensor and oracle levels the DSMO still runs (its estimate unused), so its
+    """At the torque-sensor and model-based levels the DSMO still runs (its estimate unused), so its
     recorded states follow the joint as closely as at level local. Measured, paper gains, 1 s:
     max |x1_hat - q| 1.1e-3 and 1.3e-3 rad, max |x2_hat - dq| 0.12 and 2.4 rad/s, at every level."""
     err = {}
-    for level in ("local", "torque_sensor", "oracle"):
+    for level in ("local", "torque_sensor", "model_based"):
         sc = shipped("paper_config_a").replace({"observer.level": level, "simulation.duration": 1.0, "faults": [],
                                                 "simulation.record_every": 1})
         tr = simulate(sc)
         s, late = tr.signals, tr.t > 0.1
         err[level] = (np.max(np.abs(s["x1_hat"][late] - s["q_sensed"][late]), axis=0),
                       np.max(np.abs(s["x2_hat"][late] - s["dq_sensed"][late]), axis=0))
-    for level in ("torque_sensor", "oracle"):
+    for level in ("torque_sensor", "model_based"):
         for k in range(2):
             assert np.all(err[level][k] < 1.5 * err["local"][k]), (level, k, err[level][k], err["local"][k])
     assert np.all(err["local"][0] < 5e-3)

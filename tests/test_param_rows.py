@@ -76,7 +76,7 @@ def expected_row(i: int) -> dict:
         "KAPPA1": ob["kappa1"], "KAPPA2": ob["kappa2"], "SIGMA": ob["sigma"], "ETA_FO": ob["eta_f"],
         "ETA_GO": ob["eta_g"], "ETA_PO": ob["eta_p"], "LAMBDA": ob["lambda"], "PO_MAX": ob["theta_p_max"],
         "LEAKAGE_O": ob["leakage"], "E_LEAKAGE_O": ob["e_leakage"], "WEIGHT_BOUND_O": ob["weight_bound"],
-        "OBS_LEVEL": L.OBS_TORQUE_SENSOR, "OBS_BW": ob["bandwidth"], "ORACLE_BW": ob["bandwidth"],
+        "OBS_LEVEL": L.OBS_TORQUE_SENSOR, "OBS_BW": ob["bandwidth"], "MODEL_BASED_BW": ob["bandwidth"],
         "MOMENTUM_BW": ob["bandwidth"],
         "NEEDS_TAU": 1.0, "GIVEN_FAULT": 0.0, "GIVEN_TORQUE": 0.0,     # the torque-sensor level reads its sensor
         "K1": ct["k1"], "K2": ct["k2"], "RHO1": ct["rho1"], "RHO2": ct["rho2"], "MU": ct["mu"],
@@ -141,7 +141,7 @@ def test_switches_map_to_one_and_zero(compensate, nominal):
 
 
 @pytest.mark.parametrize("level, code", [("local", L.OBS_LOCAL), ("torque_sensor", L.OBS_TORQUE_SENSOR),
-                                         ("oracle", L.OBS_ORACLE)])
+                                         ("model_based", L.OBS_MODEL_BASED)])
 def test_observer_level_codes(level, code):
     assert list(_rows(_scenario(observer={"level": level}))[:, L.OBS_LEVEL]) == [code, code]
 

@@ -156,7 +156,7 @@ def fingerprint_scenarios():
     Bc = shortened(S.shipped("paper_config_b"), 0.3, onset=0.15)
     out = {}
     for nm, sc in (("a", A), ("b", Bc)):
-        for lvl in ("local", "torque_sensor", "oracle"):
+        for lvl in ("local", "torque_sensor", "model_based"):
             out[f"{nm}_{lvl}"] = sc.replace("observer.level", lvl)
         for kind in ("pid", "smc", "computed_torque"):
             out[f"{nm}_{kind}"] = sc.replace("controller.kind", kind)
@@ -172,7 +172,7 @@ def test_the_ideal_preset_is_the_engine_before_the_realism_layer(key):
 
 def test_the_ideal_preset_is_the_same_engine_in_a_batch_and_whatever_its_seed():
     scs = fingerprint_scenarios()
-    trs = batch.simulate_many([scs[k] for k in ("a_local", "a_torque_sensor", "a_oracle")])
+    trs = batch.simulate_many([scs[k] for k in ("a_local", "a_torque_sensor", "a_model_based")])
     assert [fingerprint(tr) for tr in trs] == FINGERPRINTS["batch_a"]
     # nothing random in the ideal world: an explicit preset, a seed and a run change nothing
     sc = scs["a_local"].replace({"preset": "ideal", "seed": 99, "run": 7})

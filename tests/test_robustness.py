@@ -172,7 +172,7 @@ def test_a_short_study_end_to_end(tmp_path):
             assert all(math.isfinite(x) and x >= 0.1 for x in r["thresholds"])
     # the dftc runs at the decentralized levels complete: the study gains hold at 1 kHz
     assert all(r["completed"] for r in rows if r["study"] == "main" and r["controller"] == "dftc"
-               and r["observer"] != "oracle")
+               and r["observer"] != "model_based")
     # the practical regime as it is diverges within the first second
     assert all(not r["completed"] and r["t_end"] < 1.0 for r in rows if r["study"] == "practical_as_is")
     assert (tmp_path / "docs" / "ROBUSTNESS.md").read_text().startswith("# Robustness")

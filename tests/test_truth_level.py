@@ -77,24 +77,31 @@ def test_truth_is_a_declared_centralized_observer():
     assert not decentralized("dftc", "truth") and decentralized("dftc", "torque_sensor")
 
 
-def test_model_based_names_the_oracle_and_gives_the_same_numbers(tmp_path, capsys):
-    """Level model_based is the oracle's name in scenario files: the component keeps its registered
-    name, so a scenario that says oracle runs it as before, bit for bit."""
+def test_oracle_is_the_former_name_of_model_based_and_gives_the_same_numbers(tmp_path, capsys):
+    """Level oracle is model_based's former name: a scenario that says it runs model_based bit for bit,
+    with one notice line on stderr per process, and validates with exit 0."""
     from dftc import cli
+    from dftc.io import levels as schema
     from helpers import to_toml
     traces = []
     for level in ("model_based", "oracle"):
+        schema._NOTICED.clear()
         raw = variant(shipped("paper_config_a"), "pid", "paper", "local").to_dict()
         raw["observer"]["level"] = level
         raw["simulation"]["duration"] = 0.3
         raw["faults"] = [{"joint": 1, "onset": 0.1, "kind": "bias", "value": 3.0}]
         sc = from_dict(raw)
-        assert sc.observer["level"] == "oracle"
+        from_dict(raw)
+        assert sc.observer["level"] == "model_based"
+        notice = capsys.readouterr().err
+        assert notice == ("" if level == "model_based" else
+                          "dftc: observer level 'oracle' is now 'model_based'; the old name is accepted until the "
+                          "next release\n")
         traces.append(simulate(sc))
         path = tmp_path / f"{level}.toml"
         path.write_text(to_toml(raw))
         assert cli.main(["validate", str(path)]) == 0
-        assert capsys.readouterr().err == ""
+        assert capsys.readouterr().err == ""         # noticed once in this process
     a, b = traces
     assert a.f_a_hat.tobytes() == b.f_a_hat.tobytes() and a.q.tobytes() == b.q.tobytes()
-    assert np.max(np.abs(a.f_a_hat[-1000:, 0] - 3.0)) < 0.05        # the oracle's estimate of the bias
+    assert np.max(np.abs(a.f_a_hat[-1000:, 0] - 3.0)) < 0.05        # the model-based estimate of the bias

@@ -2,6 +2,7 @@
 TUNING.md's rows and the tuned scenario file."""
 import json
 
+from dftc.studies.tuned_gains import untuned
 from dftc.studies.tuning_study import STUDY_GAINS, run_study, tuning_file, variants, write_base
 
 
@@ -14,6 +15,8 @@ def test_every_controller_and_observer_level_on_both_arms_with_the_same_budget(t
     assert {f["tune"]["trials"] for f in files} == {48} and {f["tune"]["generation"] for f in files} == {8}
     seeds = {json.dumps(f["axes"]["seed"]) for f in files}
     assert seeds == {json.dumps({"from": 1, "to": 2})}
+    # no divergence and no false alarm in any run, a healthy joint of a faulty run included
+    assert all(f["tune"]["constraints"] == {"diverged": 0, "false_alarms": 0, "faulty_false_alarms": 0} for f in files)
     from dftc.io.scenario import load
     sc = load(base)
     assert (sc.controller["k2"], sc.controller["mu"], sc.controller["rho2"], sc.controller["eta_g"]) == (
@@ -47,8 +50,12 @@ def test_one_variant_end_to_end(tmp_path):
     assert 0.0 <= kinds["incipient"]["reachable"] < kinds["bias"]["reachable"] <= 1.0
     text = (docs / "TUNING.md").read_text()
     assert "| dftc | torque_sensor | paper |" in text and "| dftc | torque_sensor | study |" in text
-    assert row["best"] is not None      # a trial, or the file's own gains where no trial beats them
-    assert "| dftc | torque_sensor | tuned |" in text
-    assert (tmp_path / "tuned" / "paper_config_a__dftc__torque_sensor.toml").is_file()
+    name = "paper_config_a__dftc__torque_sensor"
+    if row["best"] is not None:       # a feasible trial, trial 0 (the file's own gains) included
+        assert "| dftc | torque_sensor | tuned |" in text and row["feasible"] >= 1
+        assert (tmp_path / "tuned" / f"{name}.toml").is_file() and name not in untuned(tmp_path / "tuned")
+    else:                             # neither trial feasible: no file, and the index says so
+        assert row["feasible"] == 0 and f"| paper_config_a | dftc | torque_sensor | 0 of 2 | – |" in text
+        assert not (tmp_path / "tuned" / f"{name}.toml").exists() and untuned(tmp_path / "tuned") == (name,)
     assert "| dftc, torque sensor: detects and isolates ≥ 95 % of faults within 50 ms | paper_config_a |" in text
     assert "; by kind: bias " in text and "(a perfect estimate: at most " in text

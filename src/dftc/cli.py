@@ -117,13 +117,13 @@ def _outputs(args) -> None:
 
 def _components() -> str:
     from dftc.components import registry
-    from dftc.io.schema import LEVEL_ALIASES
+    from dftc.io.levels import LEVEL_ALIASES
     lines = []
     for c in registry.components():
         where = f"[{c.table}]" if c.kind != "fault" else "its [[faults]] entry"
         flag = " (centralized)" if c.centre else ""
         named = [k for k, v in LEVEL_ALIASES.items() if v == c.name and c.kind == "observer"]
-        flag += f" (a scenario names it {', '.join(named)} too)" if named else ""
+        flag += f" (former name {', '.join(named)}, accepted until the next release)" if named else ""
         lines.append(f"{c.kind} {c.name}{flag}: {c.doc}; parameters in {where}"
                      + ("" if c.builtin else " (registered)"))
         for p in c.params:

@@ -62,7 +62,7 @@ def _parser() -> argparse.ArgumentParser:
     cp = sub.add_parser("compare", help="every controller, gain regime and observer level on one scenario",
                         description=(
         "Run the scenario's 35 variants (dftc and dftc_nocomp in the paper and practical gain regimes, "
-        "pid, computed_torque, smc; each at the observer levels local, torque_sensor, oracle, momentum, "
+        "pid, computed_torque, smc; each at the observer levels local, torque_sensor, model_based, momentum, "
         "truth), each with its fault-free twin; write DIR/comparison.csv, comparison.json and comparison.png."))
     cp.add_argument("scenario", help="scenario file (.toml), or the name of a shipped one (" + ", ".join(SHIPPED) + ")")
     cp.add_argument("--out", default="out/compare", help="output folder (default: out/compare)")

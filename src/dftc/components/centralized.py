@@ -1,7 +1,7 @@
 """The components that are not decentralized: the centralized unit (engine/central.py, engine/loop.py),
 which sees every joint and knows the whole model, hands each module a value in ``s.given``.
 
-* observer ``oracle`` (level ``model_based`` in scenario files, io/schema.py LEVEL_ALIASES): the
+* observer ``model_based`` (its former name ``oracle`` still accepted, io/schema.py io/levels.py): the
   model-based fault estimate of the centralized unit (D17), low-passed with the bandwidth K of D16;
 * observer ``momentum``: the generalized-momentum residual on the nominal model of the whole arm (D25),
   r = K (M(q) dq - p0 - int (u + C^T dq - G - F + r) dt), a first-order lag of bandwidth K;
@@ -29,8 +29,8 @@ def ct_gains(values: dict, model: dict) -> tuple[float, float]:
     return w * w, 2.0 * w
 
 
-ORACLE = Component(
-    name="oracle", kind="observer", step=given, params=(BANDWIDTH,), beside=("local",), centre="fault",
+MODEL_BASED = Component(
+    name="model_based", kind="observer", step=given, params=(BANDWIDTH,), beside=("local",), centre="fault",
     table="observer", builtin=True, doc="CENTRALIZED: the model-based fault estimate of a unit that knows the whole arm (D17)")
 MOMENTUM = Component(
     name="momentum", kind="observer", step=given, params=(BANDWIDTH,), beside=("local",), centre="momentum",

@@ -283,7 +283,7 @@ class Component:
         if any(s not in self.states for s in self.records.values()) or not set(self.records) <= set(RECORDED):
             raise DeclarationError(f"{what}: records maps recorded signals ({', '.join(RECORDED)}) to its own states")
         if self.centre not in CENTRE or (self.centre and not self.builtin):
-            raise DeclarationError(f"{what}: only the built-in centralized components (observers oracle, momentum, "
+            raise DeclarationError(f"{what}: only the built-in centralized components (observers model_based, momentum, "
                                    "truth; controller computed_torque) use the centralized unit")
         if self.centre and (self.centre in FAULT_CENTRES) != (self.kind == "observer"):
             raise DeclarationError(f"{what}: an observer is handed one of {', '.join(FAULT_CENTRES)}, "

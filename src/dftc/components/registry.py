@@ -26,7 +26,7 @@ from dftc.components import centralized, dsmo, dual_loop, fault_library, pid, sm
 from dftc.components.declare import KINDS, Component, DeclarationError, short
 
 ENTRY_POINTS = "dftc.components"
-BUILTIN = (dsmo.COMPONENT, torque_sensor.COMPONENT, centralized.ORACLE, centralized.MOMENTUM, centralized.TRUTH,
+BUILTIN = (dsmo.COMPONENT, torque_sensor.COMPONENT, centralized.MODEL_BASED, centralized.MOMENTUM, centralized.TRUTH,
            dual_loop.COMPONENT, pid.COMPONENT, centralized.COMPUTED_TORQUE, smc.COMPONENT,
            *fault_library.COMPONENTS)
 

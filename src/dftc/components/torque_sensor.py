@@ -18,7 +18,7 @@ from numba import njit
 from dftc.components.declare import Component, Param
 from dftc.components.local_model import J_ROT, friction
 
-BANDWIDTH = Param("bandwidth", 300.0, "K [1/s], bandwidth of the torque-sensor, oracle and momentum estimates",
+BANDWIDTH = Param("bandwidth", 300.0, "K [1/s], bandwidth of the torque-sensor, model-based and momentum estimates",
                   lo=0.0, hi=1e9, lo_open=True, bound="at most 1 / simulation.control_period")
 MO_INT = 0
 

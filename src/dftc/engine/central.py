@@ -2,7 +2,7 @@
 
 Two users, both labelled as not decentralized wherever they are reported:
 
-* observer level ``oracle``: a model-based reference for fault observers that measure no torque
+* observer level ``model_based``: a model-based reference for fault observers that measure no torque
   (q, dq and u of every joint, the exact model). Over one sample period the
   plant with the nominal model predicts dq(t_k) from dq(t_{k-1}) by the trapezoidal rule on the
   fault-free accelerations; the misprediction, times M(q), is the fault torque, low-passed with
@@ -63,8 +63,8 @@ def invert_spd(Minv, A, e, col, M):
 
 @njit(cache=True, error_model="numpy")
 def before_modules(plant_cf, plant_chain, work, friction, jp, q, dq, u, qd, dqd, ddqd, Ts, first,
-                   oracle, central_ctrl, cw, tau, f_hat, u_ct):
-    """At a sample, before the modules step: the model terms at (q, dq), then the oracle's
+                   model_based, central_ctrl, cw, tau, f_hat, u_ct):
+    """At a sample, before the modules step: the model terms at (q, dq), then the model-based
     estimate ``f_hat`` (``u`` is the torque held since the last sample) and/or the computed
     torque ``u_ct``. ``cw`` holds the arrays the centralized unit keeps between samples and works in,
     (a0, col, a_prev, dq_prev, res, Minv, M, A): five vectors of n and three n x n (engine/loop.py
@@ -73,7 +73,7 @@ def before_modules(plant_cf, plant_chain, work, friction, jp, q, dq, u, qd, dqd,
     free_motion(plant_cf, plant_chain, work, friction, q, dq, tau, col, a0, Minv)
     invert_spd(Minv, A, res, col, M)
     n = q.shape[0]
-    if oracle and not first:
+    if model_based and not first:
         accel_with(Minv, a0, u, res)         # fault-free acceleration now, with the torque held
         for i in range(n):
             res[i] = (dq[i] - dq_prev[i]) / Ts - 0.5 * (a_prev[i] + res[i])
@@ -81,7 +81,7 @@ def before_modules(plant_cf, plant_chain, work, friction, jp, q, dq, u, qd, dqd,
             raw = 0.0
             for j in range(n):
                 raw += M[i, j] * res[j]
-            f_hat[i] += jp[i, L.ORACLE_BW] * Ts * (raw - f_hat[i])
+            f_hat[i] += jp[i, L.MODEL_BASED_BW] * Ts * (raw - f_hat[i])
     if central_ctrl:    # u = M(q) (v - a0), v_i = ddq_id + KD_i de_i + KP_i e_i: cancels C dq + G + F
         for i in range(n):
             acc = 0.0
@@ -94,7 +94,7 @@ def before_modules(plant_cf, plant_chain, work, friction, jp, q, dq, u, qd, dqd,
 @njit(cache=True, error_model="numpy")
 def after_modules(cw, u, dq):
     """After the modules step: the fault-free acceleration with the torque they issued, and dq,
-    for the oracle's next sample."""
+    for the model-based estimate's next sample."""
     a0, col, a_prev, dq_prev, res, Minv, M, A = cw
     accel_with(Minv, a0, u, a_prev)
     for i in range(dq.shape[0]):

@@ -4,7 +4,7 @@
 joint's measured position and velocity, its own reference, its own parameter row and its own
 state row, and where its observer reads one, its own sensed output torque. Nothing about any
 other joint enters, which is the decentralized structure of the paper (Fig 1). The components labelled
-centralized are handed a value computed outside the module: the oracle's fault estimate, the
+centralized are handed a value computed outside the module: the model-based fault estimate, the
 momentum residual and the computed-torque command (engine/central.py), or the plant's true fault
 torque (level truth, engine/loop.py).
 

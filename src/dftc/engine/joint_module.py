@@ -54,7 +54,7 @@ class JointModule:
         """Run one sample with this joint's own signals; returns the torque command [N m].
 
         ``tau_s``: the sensed output torque (needed at observer level torque_sensor); ``fa_given``:
-        the centralized unit's fault value (levels oracle, momentum, truth); ``u_given``: the centralized
+        the centralized unit's fault value (levels model_based, momentum, truth); ``u_given``: the centralized
         computed-torque command (controller kind computed_torque)."""
         if self._needs and None in (tau_s if self._needs[0] else 0.0, fa_given if self._needs[1] else 0.0,
                                     u_given if self._needs[2] else 0.0):

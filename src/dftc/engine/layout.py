@@ -116,7 +116,7 @@ def _s(kind, name, k):
 (KAPPA1, KAPPA2, SIGMA, ETA_FO, ETA_GO, ETA_PO, LAMBDA, PO_MAX, LEAKAGE_O, E_LEAKAGE_O, WEIGHT_BOUND_O) = (
     _p("observer", "local", k) for k in range(len(dsmo.PARAMS)))
 OBS_BW = _p("observer", "torque_sensor", 0)
-ORACLE_BW = _p("observer", "oracle", 0)
+MODEL_BASED_BW = _p("observer", "model_based", 0)
 MOMENTUM_BW = _p("observer", "momentum", 0)
 (K1, K2, RHO1, RHO2, MU, ETA_F, ETA_G, ETA_P, PHI, P_DEADZONE, P_MAX, COMPENSATE, LEAKAGE, E_LEAKAGE,
  WEIGHT_BOUND) = (_p("controller", "dftc", k) for k in range(len(dual_loop.PARAMS)))
@@ -131,7 +131,7 @@ INT_EP, INT_EV, S_P, S_V, UC = (_s("controller", "dftc", k) for k in range(len(d
 PID_INT = _s("controller", "pid", pid.PID_INT)
 WEIGHTS = _B.weight_start
 
-OBS_LOCAL, OBS_TORQUE_SENSOR, OBS_ORACLE, OBS_MOMENTUM, OBS_TRUTH = 0, 1, 2, 3, 4
+OBS_LOCAL, OBS_TORQUE_SENSOR, OBS_MODEL_BASED, OBS_MOMENTUM, OBS_TRUTH = 0, 1, 2, 3, 4
 # the GIVEN_FAULT column: 1 + the place of the observer's centre in declare.FAULT_CENTRES
 GIVEN_MODEL, GIVEN_MOMENTUM, GIVEN_TRUTH = 1.0, 2.0, 3.0
 

@@ -8,7 +8,7 @@ from their onset step on (faults.onset_step).
 
 Beyond each joint's own signals the loop supplies only what the scenario's observer level and
 controller ask for: the sensed output torque of each module (observer level torque_sensor:
-tau_s = u + f_a - F - J ddq at the end of the last step), the centralized oracle estimate, momentum
+tau_s = u + f_a - F - J ddq at the end of the last step), the centralized model-based estimate, momentum
 residual or computed torque (engine/central.py), which need the whole arm's state and model, and at
 level truth the plant's own fault torque at the sample (``true_fault_torques``, D26).
 
@@ -115,7 +115,7 @@ def run_loop(arm, model, faults, traj, modules, grid, record, tally, arena, stac
     at += scratch.shape[0]
     bases = bases_of(networks, scratch)       # the modules' RBF work rows, one set shared in turn
     (q, dq, u, qd_now, tau, qs, dqs, k1v, k2q, k2v, k3q, k3v, k4q, k4v, armature, qm, dqm, taum, u_then, u_next,
-     command, act, held, tau_s, ddq_s, f_oracle, u_ct, dqd_now, ddqd_now, a0, col, a_prev, dq_prev,
+     command, act, held, tau_s, ddq_s, f_model, u_ct, dqd_now, ddqd_now, a0, col, a_prev, dq_prev,
      res, mo_int, beta_prev) = _vectors(arena, n)
     sensor_state = arena[at:at + 3 * n].reshape((n, 3))
     at += 3 * n
@@ -133,13 +133,13 @@ def run_loop(arm, model, faults, traj, modules, grid, record, tally, arena, stac
         dq[i] = dq0[i]
     # what the observer levels and controllers need beyond each joint's own signals
     sense = False      # some module reads its output torque sensor
-    oracle = False     # the centralized observer runs
+    model_based = False     # the centralized observer runs
     momentum = False   # the centralized momentum observer runs
     truth = False      # the modules are handed the true fault torque
     central_ctrl = False  # centralized computed torque
     for i in range(n):
         sense = sense or jp[i, L.NEEDS_TAU] != 0.0
-        oracle = oracle or jp[i, L.GIVEN_FAULT] == L.GIVEN_MODEL
+        model_based = model_based or jp[i, L.GIVEN_FAULT] == L.GIVEN_MODEL
         momentum = momentum or jp[i, L.GIVEN_FAULT] == L.GIVEN_MOMENTUM
         truth = truth or jp[i, L.GIVEN_FAULT] == L.GIVEN_TRUTH
         central_ctrl = central_ctrl or jp[i, L.GIVEN_TORQUE] != 0.0
@@ -182,18 +182,18 @@ def run_loop(arm, model, faults, traj, modules, grid, record, tally, arena, stac
                     taum[i] = tau_s[i]
                     u_then[i] = u[i]
                     u_next[i] = np.nan
-            if oracle or central_ctrl or momentum:
+            if model_based or central_ctrl or momentum:
                 central.before_modules(model_cf, model_chain, work, model_friction, jp, qm, dqm, u_then, qd_now,
-                                       dqd_now, ddqd_now, Ts, sample == 0, oracle, central_ctrl, cw, tau,
-                                       f_oracle, u_ct)
+                                       dqd_now, ddqd_now, Ts, sample == 0, model_based, central_ctrl, cw, tau,
+                                       f_model, u_ct)
             if momentum:
                 central.momentum_residual(model_cf, model_chain, work, jp, qm, dqm, u_then, Ts, sample == 0, cw,
-                                          (mo_int, beta_prev), f_oracle)
+                                          (mo_int, beta_prev), f_model)
             if truth:       # the fault torque at the sample, of the step that ends there, on its torque
-                true_fault_torques(faults, k - 1, t, q, dq, held, tau, f_oracle)
+                true_fault_torques(faults, k - 1, t, q, dq, held, tau, f_model)
             for i in range(n):                     # each joint module, on its own signals
                 u[i] = joint_step(jp[i], js[i], JointInputs(qm[i], dqm[i], qd_now[i], dqd_now[i], ddqd_now[i],
-                                                            taum[i], f_oracle[i], u_ct[i], u_then[i], u_next[i]),
+                                                            taum[i], f_model[i], u_ct[i], u_then[i], u_next[i]),
                                   networks, bases, Ts, sl)
             for i in range(n):                     # what the modules issued must be numbers
                 if not abs(u[i]) <= _FINITE_MAX:
@@ -206,7 +206,7 @@ def run_loop(arm, model, faults, traj, modules, grid, record, tally, arena, stac
                 cmd[i, sample % cmd.shape[1]] = u[i]
                 if u_next[i] != u_next[i]:
                     u_next[i] = u[i]
-            if oracle:
+            if model_based:
                 central.after_modules(cw, u_next, dqm)
             if actuators_on:
                 H.commands(hw, u, command)

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from dftc.components import registry
 from dftc.components.local_model import USE
-from dftc.io.schema import (LEVEL_ALIASES, MAX_MAGNITUDE, REGIMES, REQUIRED, boolean, choice, defaults, num, sub,
+from dftc.io.levels import LEVEL_ALIASES
+from dftc.io.schema import (MAX_MAGNITUDE, REGIMES, REQUIRED, boolean, choice, defaults, num, sub,
                             text, vector)
 
 # the key order of the built-in tables as written out (Scenario.to_dict)

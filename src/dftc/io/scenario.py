@@ -21,9 +21,10 @@ from dftc.io.frozen import FrozenList, freeze, thaw
 from dftc.io.robot_table import robot_table as _robot
 from dftc.io.scenario_paths import set_path as _set_path
 from dftc.io.textio import read_text
+from dftc.io.levels import renamed_level
 from dftc.io.schema import (FAULT_BASE, FDI, FRICTION,  # noqa: F401
     GRAVITY_VECTOR, JOINT_MODULE, JOINT_PROPS, LINK_MODULE, MAX_FAULTS, MAX_FILE_BYTES, MAX_JOINTS, MAX_MODULES,
-    LEVEL_ALIASES, MAX_NAME, MAX_STRING, MAX_STEPS, NETWORKS, OBSERVER_LEVELS, PLACEMENT, MAX_RUN, MAX_SEED, REGIMES, REQUIRED,
+    MAX_NAME, MAX_STRING, MAX_STEPS, NETWORKS, OBSERVER_LEVELS, PLACEMENT, MAX_RUN, MAX_SEED, REGIMES, REQUIRED,
     ROBOT_MODELS, SIMULATION, TOP, TRAJECTORY, ScenarioError, check_tree, choice, defaults, limit, list_of_tables,
     name as check_name, record_bytes, recording, show, integer, sub, table, text)
 
@@ -240,7 +241,7 @@ def from_dict(raw: dict, source: str = "<dict>") -> Scenario:
 
     spec = component_specs.specs()
     observer = table("observer", raw.get("observer", {}), spec["observer"])
-    observer["level"] = LEVEL_ALIASES.get(observer["level"], observer["level"])   # model_based: the oracle
+    observer["level"] = renamed_level(observer["level"])
     if _uses_bandwidth(observer["level"]) and observer["bandwidth"] * simulation["control_period"] > 1.0:
         raise ScenarioError(f"observer.bandwidth: must be at most 1 / control_period = "
                             f"{1.0 / simulation['control_period']:g} 1/s, got {observer['bandwidth']:g}")

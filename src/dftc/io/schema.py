@@ -15,11 +15,7 @@ from typing import Any, Callable
 from dftc.io.textio import show
 
 ROBOT_MODELS = {"config_a": 2, "config_a_chain": 2, "config_b": 4}
-OBSERVER_LEVELS = ("local", "torque_sensor", "oracle")   # the robustness study's levels (registry.names: all)
-# observer levels a scenario may name by another name: the centralized model-based estimate (D17) is
-# level "model_based"; its component keeps the registered name "oracle" (scenarios that say "oracle"
-# run it as before, and the committed studies' tables keep that name until they are regenerated)
-LEVEL_ALIASES = {"model_based": "oracle"}
+OBSERVER_LEVELS = ("local", "torque_sensor", "model_based")   # the robustness study's levels (registry.names: all)
 CONTROLLER_KINDS = ("dftc", "pid", "computed_torque", "smc")
 REGIMES = ("paper", "practical")
 

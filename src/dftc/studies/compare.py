@@ -2,7 +2,7 @@
 
 The variants (regimes.variant): dftc and dftc_nocomp in both gain regimes (paper, practical),
 pid, computed_torque and smc (no regime, ``-``), each at the five observer levels (local,
-torque_sensor, oracle, momentum, truth; studies/regimes.py observers()): 35 runs. Each variant also runs its fault-free twin, which sets its
+torque_sensor, model_based, momentum, truth; studies/regimes.py observers()): 35 runs. Each variant also runs its fault-free twin, which sets its
 detection thresholds (fdi.report) and gives the fault-free post/pre tracking ratio.
 
 The runs go through ``batch.simulate_many`` a few at a time (memory stays bounded: a paper
@@ -71,7 +71,7 @@ def variants() -> list[tuple[str, str, str]]:
 
 
 def decentralized(controller: str, observer: str) -> bool:
-    """False where a centralized unit takes part (the oracle, momentum and truth observers, computed
+    """False where a centralized unit takes part (the model_based, momentum and truth observers, computed
     torque: the components labelled ``centre``)."""
     from dftc.components import registry
     kind = "dftc" if controller.startswith("dftc") else controller

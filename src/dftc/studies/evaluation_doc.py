@@ -68,15 +68,15 @@ def _what_is_compared(info: dict) -> list[str]:
         "torque; the coupling torque of the other joints enters it like a fault.",
         "- `torque_sensor`, decentralized: a momentum observer on the module's own output-torque sensor; it "
         "needs a joint torque sensor in each module.",
-        "- `oracle`, **centralized**: the fault torque from the whole arm's model and every joint's state "
+        "- `model_based`, **centralized**: the fault torque from the whole arm's model and every joint's state "
         "(position, velocity, torque), a model-based reference for observers without torque sensing "
-        "(scenario level `model_based`, docs/derivation.md D17).",
+        "(docs/derivation.md D17; scenarios may still name it `oracle`, its former name, until the next release).",
         "- `momentum`, **centralized**: the generalized-momentum residual of the whole arm on the nominal model, "
         "a first-order lag of every joint's fault with no acceleration (D25).",
         "- `truth`, **centralized**: the plant's true fault torque at the sample, the upper bound of what "
         "compensation can buy (D26).",
         "",
-        "Column `decentralized` is false for the oracle, momentum and truth observers or the computed-torque "
+        "Column `decentralized` is false for the model_based, momentum and truth observers or the computed-torque "
         "controller. Each of the "
         f"{len(variants())} variants also runs without its faults (the fault-free twin): it sets the "
         "detection thresholds (analysis/fdi.py) and the fault-free column `post_pre_ratio_fault_free`.",
@@ -189,10 +189,10 @@ READING = [
     "justified in docs/derivation.md (D19).",
     "- **What the model leaves out.** The torque sensor is ideal: no noise, bias, quantisation or lag, and the "
     "joint is rigid between motor and sensor. Each module's friction model equals the plant's, and the "
-    "nominal model of computed torque and of the oracle is the plant itself. The torque-sensor and oracle "
+    "nominal model of computed torque and of the model-based estimate is the plant itself. The torque-sensor and model-based "
     "figures are therefore upper bounds; on hardware the observer bandwidth (`observer.bandwidth`) trades "
     "sensor noise against lag, and the thresholds (`[fdi]`) must cover the sensor's noise.",
-    "- **The oracle is not always ahead of the sensor.** It predicts each sample period with the trapezoidal "
+    "- **The model-based estimate is not always ahead of the sensor.** It predicts each sample period with the trapezoidal "
     "rule on the model (D17), which holds only while the acceleration changes slowly within a period; under "
     "hard switching it does not.",
     "- **Computed torque** has no integral action: a lasting fault leaves a steady error M(q)^-1 f / bandwidth^2 "

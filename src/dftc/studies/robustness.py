@@ -47,6 +47,7 @@ from dftc.engine.batch import check_threads
 from dftc.io.frozen import thaw
 from dftc.io.machine import cpu_name
 from dftc.io.scenario import ScenarioError
+from dftc.studies.tuned_gains import untuned
 from dftc.studies.robustness_cases import (  # noqa: F401  (re-exported)
     ADAPTATION_OFF, BASES, COMMAND, CONTROL_PERIOD, CONTROLLERS, DIAGNOSIS_BASES, DIAGNOSIS_CASES, DIAGNOSIS_SHARE,
     FALSE_ALARM_BASE, FALSE_ALARM_HOURS, LEVELS, MISMATCH_KEYS, MISMATCH_POINTS, NOISE_POINTS, ONSET_SHARE,
@@ -112,7 +113,8 @@ def robustness(out_dir, docs_dir=None, threads=None, seeds=20, log=None, _plan: 
         "threads": threads, "plan": {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(plan).items()},
         "calibration_runs": probe.fdi["calibration_runs"], "fdi": thaw(probe.fdi),
         "control_period": probe.simulation["control_period"], "dt": probe.simulation["dt"],
-        "study_gains": STUDY_GAINS, "tuned_gains": plan.tuned or "src/dftc/tuned", "adaptation_off": ADAPTATION_OFF, "spread_cap": SPREAD_CAP,
+        "study_gains": STUDY_GAINS, "tuned_gains": plan.tuned or "src/dftc/tuned", "untuned": list(untuned(plan.tuned)),
+        "adaptation_off": ADAPTATION_OFF, "spread_cap": SPREAD_CAP,
         "mismatch": {str(x): mismatch_changes(x) for x in plan.mismatch},
         "diagnosis_cases": DIAGNOSIS_CASES, "rows": len(rows), **counts,
         "runs_simulated": counts["calibration_runs_simulated"] + counts["judged_runs_simulated"],

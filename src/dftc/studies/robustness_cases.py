@@ -55,7 +55,7 @@ DIAGNOSIS_CASES["preset off"] = {"preset": "ideal"}
 # study "tuned": the shipped tuned gains (studies/tuned_gains.py) against the study gains on the arms
 # that have them, at every built-in observer level, on seeds no tune saw (the tunes trained on 1 and 2)
 TUNED_BASES = PAPER
-TUNED_LEVELS = ("local", "torque_sensor", "oracle", "momentum", "truth")
+TUNED_LEVELS = ("local", "torque_sensor", "model_based", "momentum", "truth")
 TUNED_SEED_FROM = 21
 GAINS = ("study", "tuned")
 # study "false_alarm_tuned": the tuned dftc's fault-free hour on these (arm, levels): every level on the

@@ -22,7 +22,7 @@ from dftc.io.scenario import OBSERVER_LEVELS  # noqa: F401
 SWEEPS = (("noise_sweep", "torque-sensor noise [N m RMS]"), ("mismatch_sweep", "mismatch [x the preset's spreads]"))
 ROWS = (("nrmse", "median fault-estimate NRMSE"), ("detected_isolated", "detected and isolated"),
         ("diverged", "runs diverged"))
-MARKERS = {"local": "o", "torque_sensor": "s", "oracle": "^"}
+MARKERS = {"local": "o", "torque_sensor": "s", "model_based": "^"}
 
 
 def _value(row: dict, key: str):

@@ -38,7 +38,7 @@ def _definitions(st: _Study) -> list[str]:
     return [
         "## What is measured",
         "",
-        "- Variants: every observer level (local, torque_sensor, oracle) × the controllers dftc and dftc_nocomp "
+        "- Variants: every observer level (local, torque_sensor, model_based) × the controllers dftc and dftc_nocomp "
         "(regime practical) and the baselines pid, smc and computed_torque (dftc/studies/regimes.py `variant`).",
         f"- DFTC gains: the practical regime plus {g} (dftc/studies/robustness.py `STUDY_GAINS`): the practical regime "
         "as it is diverges at 1 kHz (next section).",

@@ -39,6 +39,10 @@ def after_tuning(doc: dict) -> list[str]:
     body = [[a["source"], a["claim"], a["measured"], f"**{a['verdict']}**", b["measured"], f"**{b['verdict']}**"]
             for a, b in zip(v["study"], v["tuned"])]
     where = doc["meta"].get("tuned_gains", "src/dftc/tuned")
+    used = {f"{r['scenario']}__{r['controller']}__{r['observer']}" for r in tuned_rows}
+    none = sorted(used & set(doc["meta"].get("untuned", [])))
+    fallback = ([f"No trial of {len(none)} variants' tunes was feasible ({where}/untuned.json); their \"tuned\" "
+                 f"rows run the study gains: {', '.join(none)}.", ""] if none else [])
     out = ["## After tuning", "",
            f"The verdict's claims on {', '.join(arms)} alone, seeds {_seeds(tuned_rows)} (no tune saw them: the "
            "tunes of docs/TUNING.md trained on seeds 1 and 2 of 3 s runs), every controller at every observer "
@@ -48,7 +52,7 @@ def after_tuning(doc: dict) -> list[str]:
            f"the study gains, the fault-free hours above (seeds 1–{doc['meta']['plan']['seeds']}), and for the "
            f"tuned gains the tuned dftc's on {FALSE_ALARM_BASE} (below).", "",
            f"Study gains: {survive['study']} of {len(v['study'])} claims survive; tuned gains: "
-           f"{survive['tuned']} of {len(v['tuned'])}.", "",
+           f"{survive['tuned']} of {len(v['tuned'])}.", "", *fallback,
            *_table(["source", "claim", "study gains: measured", "verdict", "tuned gains: measured", "verdict"], body),
            "", *_false_alarms_tuned(doc), *_side_by_side(views, arms)]
     return out

@@ -138,12 +138,12 @@ def verdicts(st: _Study) -> list[dict]:
                 "measured": f"lower in {k} of {m} scenarios",
                 "verdict": _verdict(k, m)})
 
-    # (10) EVALUATION: the oracle is a model-based reference
-    d = [st.m(s, "dftc", "oracle", "diverged") for s in sc]
+    # (10) EVALUATION: the model-based estimate is a reference
+    d = [st.m(s, "dftc", "model_based", "diverged") for s in sc]
     stable = sum(1 for x in d if x == 0.0)
-    out.append({"source": "EVALUATION.md", "claim": "the oracle (a centralized model) is a reference for "
+    out.append({"source": "EVALUATION.md", "claim": "the model-based estimate (a centralized model) is a reference for "
                                                     "observers without torque sensing",
-                "criterion": "dftc with the oracle estimate diverges in no run",
+                "criterion": "dftc with the model-based estimate diverges in no run",
                 "measured": "runs diverged: " + ", ".join(_pct(x) for x in d),
                 "verdict": _verdict(stable, n)})
     return out

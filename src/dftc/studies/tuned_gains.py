@@ -6,9 +6,13 @@ level: the file's [controller], [observer] and [baselines] tables and its fdi ma
 fields a tune varies) replace the run's, except the fields that say which variant it is (the
 controller's kind, compensate and regime, the observer's level), which the run keeps. The robustness
 study and campaigns (axis ``gains = ["file", "tuned"]``) use them.
+
+A variant whose tune found no feasible trial has no file; the folder's index (UNTUNED, written by make
+tuning) lists it, and ``tuned_changes`` then changes nothing: the run keeps its own gains.
 """
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from dftc.io.scenario import ScenarioError, load
@@ -16,10 +20,36 @@ from dftc.io.scenario import ScenarioError, load
 TUNED_DIR = Path(__file__).resolve().parents[1] / "tuned"
 KEEP = {"controller": ("kind", "compensate", "regime"), "observer": ("level",), "baselines": ()}
 FDI_FIELDS = ("margin", "filter")
+UNTUNED = "untuned.json"      # {"variants": [<arm>__<controller>__<observer>, ...]}: no feasible trial
 
 
 def tuned_path(arm: str, controller: str, observer: str, folder=None) -> Path:
     return Path(folder or TUNED_DIR) / f"{arm}__{controller}__{observer}.toml"
+
+
+def untuned(folder=None) -> tuple[str, ...]:
+    """The variants the folder's index lists as having no feasible trial (none without an index)."""
+    path = Path(folder or TUNED_DIR) / UNTUNED
+    if not path.is_file():
+        return ()
+    try:
+        names = json.loads(path.read_text())["variants"]
+    except (ValueError, KeyError, TypeError) as e:
+        raise ScenarioError(f"{path}: not an index of untuned variants ({e})") from None
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise ScenarioError(f"{path}: variants must be a list of names")
+    return tuple(names)
+
+
+def write_untuned(names, considered, folder=None) -> None:
+    """The folder's index after tuning the variants ``considered``: those of ``names`` (no feasible
+    trial) join it and lose their file (a stale one would be taken), the others leave it."""
+    from dftc.io.atomic import write_text
+    folder = Path(folder or TUNED_DIR)
+    for n in names:
+        (folder / f"{n}.toml").unlink(missing_ok=True)
+    keep = set(untuned(folder)) - set(considered) | set(names)
+    write_text(folder / UNTUNED, json.dumps({"variants": sorted(keep)}, indent=1) + "\n")
 
 
 def _leaves(prefix: str, table: dict, keep: tuple) -> dict:
@@ -36,8 +66,11 @@ def _leaves(prefix: str, table: dict, keep: tuple) -> dict:
 
 def tuned_changes(arm: str, controller: str, observer: str, folder=None) -> dict:
     """The dotted-path changes of the tuned file of (arm, controller, observer) in ``folder`` (default:
-    the shipped set); ScenarioError naming the file when there is none."""
+    the shipped set); none where the index lists it as untuned; ScenarioError naming the file when the
+    folder has neither."""
     path = tuned_path(arm, controller, observer, folder)
+    if not path.is_file() and path.stem in untuned(folder):
+        return {}
     if not path.is_file():
         where = "the shipped tuned gains" if folder is None else str(folder)
         raise ScenarioError(f"gains = \"tuned\": no tuned gains for arm {arm}, controller {controller}, observer "

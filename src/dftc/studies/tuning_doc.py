@@ -5,7 +5,7 @@ import shutil
 from pathlib import Path
 
 from dftc.io.atomic import write_text
-from dftc.studies.tuned_gains import TUNED_DIR
+from dftc.studies.tuned_gains import TUNED_DIR, write_untuned
 
 GAINS = ("paper", "study", "tuned")
 
@@ -72,41 +72,54 @@ def _by_kind(row: dict, gains: str) -> str:
     return "; by kind: " + ", ".join(cells)
 
 
+def shipped_gains(row: dict | None) -> tuple[str | None, str]:
+    """The gains a variant's consumers run ("tuned", or "study" where no trial was feasible: the
+    tuned set has no file of it) and a note saying which (None without the row)."""
+    if not row:
+        return None, ""
+    if row["held_out"].get("tuned"):
+        return "tuned", ""
+    return ("study", " (no feasible trial: the study gains)") if row["held_out"].get("study") else (None, "")
+
+
 def goals(rows: list[dict]) -> list[str]:
-    """The issue's goals, each judged on the held-out rows of the tuned gains."""
+    """The issue's goals, each judged on the held-out rows of the gains the tuned set ships (the
+    study gains where no trial was feasible, said in the row)."""
     from dftc.studies.campaign.summary import wilson
     out = ["## Goals, on the held-out set with the tuned gains", "",
            "| goal | arm | measured | met |", "|---|---|---|---|"]
     for arm in dict.fromkeys(r["arm"] for r in rows):
         ts = _row(rows, arm, "dftc", "torque_sensor")
-        h = ts and ts["held_out"].get("tuned")
+        g, note = shipped_gains(ts)
+        h = g and ts["held_out"][g]
         if h:
-            w = ts["within_50ms"]["tuned"]
+            w = ts["within_50ms"][g]
             lo, hi = wilson(w["successes"], w["n"])
             rate = w["successes"] / w["n"] if w["n"] else 0.0
             out.append(f"| dftc, torque sensor: detects and isolates ≥ 95 % of faults within 50 ms | {arm} | "
                        f"{100 * rate:.0f} % [{100 * (lo or 0):.0f}, {100 * (hi or 0):.0f}] of {w['n']} "
-                       f"(any delay: {_pct(h['isolation'])}){_by_kind(ts, 'tuned')} | "
+                       f"(any delay: {_pct(h['isolation'])}){_by_kind(ts, g)}{note} | "
                        f"{'yes' if rate >= 0.95 else 'no'} |")
             rec = h["recovery"]
-            out.append(f"| dftc, torque sensor: recovers ≥ 90 % of faults up to 64 N m | {arm} | {_pct(rec)} | "
+            out.append(f"| dftc, torque sensor: recovers ≥ 90 % of faults up to 64 N m | {arm} | {_pct(rec)}{note} | "
                        f"{'yes' if rec['rate'] is not None and rec['rate'] >= 0.9 else 'no'} |")
             fa = h["false_alarms_fault_free"]
             out.append(f"| dftc, torque sensor: no false alarm in ≥ 1 monitored fault-free hour | {arm} | "
-                       f"{fa['episodes']} in {fa['hours'] * 60:.1f} min monitored | "
+                       f"{fa['episodes']} in {fa['hours'] * 60:.1f} min monitored{note} | "
                        f"{'not shown (less than an hour monitored)' if fa['hours'] < 1 else ('yes' if fa['episodes'] == 0 else 'no')} |")
         loc, noc = _row(rows, arm, "dftc", "local"), _row(rows, arm, "dftc_nocomp", "local")
-        if loc and noc and loc["held_out"].get("tuned") and noc["held_out"].get("tuned"):
-            a, b = loc["held_out"]["tuned"], noc["held_out"]["tuned"]
+        (ga, na), (gb, nb) = shipped_gains(loc), shipped_gains(noc)
+        if ga and gb:
+            a, b = loc["held_out"][ga], noc["held_out"][gb]
             ea, eb = a["recovery_error"]["median"], b["recovery_error"]["median"]
             better = ea is not None and eb is not None and ea < eb
-            tr = _row(rows, arm, "dftc", "truth")
-            bound = tr and tr["held_out"].get("tuned")
+            gt, nt = shipped_gains(_row(rows, arm, "dftc", "truth"))
+            bound = gt and _row(rows, arm, "dftc", "truth")["held_out"][gt]
             out.append(f"| dftc at the local level tracks better than dftc_nocomp at the local level (median recovery "
-                       f"error) | {arm} | {_q(a['recovery_error'])} against {_q(b['recovery_error'])} rad; recovered "
-                       f"{_pct(a['recovery'])} against {_pct(b['recovery'])}; the local estimate's NRMSE "
+                       f"error) | {arm} | {_q(a['recovery_error'])}{na} against {_q(b['recovery_error'])} rad{nb}; "
+                       f"recovered {_pct(a['recovery'])} against {_pct(b['recovery'])}; the local estimate's NRMSE "
                        f"{_q(a['estimate_nrmse'])}"
-                       + (f"; with the true fault (level truth, tuned) {_q(bound['recovery_error'])} rad, recovered "
+                       + (f"; with the true fault (level truth, {gt}) {_q(bound['recovery_error'])} rad, recovered "
                           f"{_pct(bound['recovery'])}" if bound else "") + f" | {'yes' if better else 'no'} |")
     return out + [""]
 
@@ -118,11 +131,16 @@ def write_doc(doc: dict, out: Path, docs: Path, tuned: Path | None = None) -> No
     tuned = Path(tuned or TUNED_DIR)
     tuned.mkdir(parents=True, exist_ok=True)
     Path(docs).mkdir(parents=True, exist_ok=True)
+    none, names = [], []
     for r in rows:
         name = f"{r['arm']}__{r['controller']}__{r['observer']}"
         src = out / name / "best.toml"
+        names.append(name)
         if r["best"] is not None and src.is_file():
             shutil.copyfile(src, tuned / f"{name}.toml")
+        else:
+            none.append(name)
+    write_untuned(none, names, tuned)
     work = sum(r.get("worker_s", 0.0) for r in rows)
     lines = ["# Tuning: the gains found by `dftc tune`, against the paper's and the study's, on held-out seeds", "",
              "Generated by `make tuning` (`dftc tuning --out out/tuning --docs docs`; src/dftc/studies/tuning_study.py "
@@ -134,7 +152,8 @@ def write_doc(doc: dict, out: Path, docs: Path, tuned: Path | None = None) -> No
              "with the fault at 1.5 s, each judged against 5 fault-free calibration runs). The tuned fields: the "
              "controller's gains, the observer's, and the detection margin and filter (src/dftc/studies/"
              "tuning_study.py PARAMS); the objective is the default weighted sum of docs/TUNING_FILES.md under "
-             "no divergence and no false alarm in the fault-free runs.", "",
+             "no divergence and no false alarm in any run: none in the fault-free runs, and none on a healthy joint "
+             "(or on the faulty one before its onset) in the faulty runs, where an alarm flags the wrong module.", "",
              "Every row below is on the **held-out set**, which no tune saw: seeds 21 to 25, with and without the "
              f"payload, fault-free runs and bias faults of {listed(doc['faults']['held_out']['bias'])} N m and an incipient fault "
              f"of {listed(doc['faults']['held_out']['incipient'])} N m (1 s ramp) on "
@@ -142,7 +161,8 @@ def write_doc(doc: dict, out: Path, docs: Path, tuned: Path | None = None) -> No
              "**study**, campaign_paper's gains (the practical regime with k2 = 20, mu = 20, rho2 = 2, eta_g = 0; "
              "the baselines' own defaults); **tuned**, the best feasible trial (its file: src/dftc/tuned/<arm>__"
              "<controller>__<observer>.toml, which `dftc run` runs, and make robustness and a campaign's axis gains "
-             "take). Rates with 95 % Wilson intervals; false alarms "
+             "take; a variant with no feasible trial has none, src/dftc/tuned/untuned.json lists it, and "
+             "those consumers run its study gains). Rates with 95 % Wilson intervals; false alarms "
              "over the monitored time of all runs (healthy joints of faulty runs included) with the exact Poisson "
              "upper bound; the detection delay's 90th percentile over the detected faults; medians otherwise.",
              "", f"Cost: {work / 60:.0f} min of worker time for all the tunes and held-out runs together (the chunks' "

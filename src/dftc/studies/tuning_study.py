@@ -5,10 +5,12 @@ Each variant (arm, controller, observer) is one tune (studies/tune/) of its own 
 to DIR/<variant>/tune.toml: the evaluation set is two seeds with and without the 1 kg payload,
 fault-free runs and bias faults of 8 and 64 N m on every joint (3 s runs, the shipped campaign's
 length; 8 N m is configuration A's fault in the robustness study, where a noisy estimate shows); the
-held-out set is five other seeds with bias faults of 8, 16 and 64 N m and an incipient fault of 64 N m. The study gains (campaign_paper's [set]: the practical regime with k2 = 20,
-mu = 20, rho2 = 2, eta_g = 0) are written into the base scenario, so that they are the tune's own
-gains ("base") and every tuned field starts from them; the paper's gains (the shipped file, the
-printed regime) run on the held-out set beside them. One LocalCluster serves every tune.
+held-out set is five other seeds with bias faults of 8, 16 and 64 N m and an incipient fault of
+64 N m. A trial is feasible with no divergence and no false alarm in any run (CONSTRAINTS). The
+study gains (campaign_paper's [set]: the practical regime with k2 = 20, mu = 20, rho2 = 2,
+eta_g = 0) are written into the base scenario, so that they are the tune's own gains ("base") and
+every tuned field starts from them; the paper's gains (the shipped file, the printed regime) run on
+the held-out set beside them. One LocalCluster serves every tune.
 """
 from __future__ import annotations
 
@@ -34,12 +36,15 @@ PARAMS = {
     "local": {"observer.kappa1": {}, "observer.kappa2": {}, "observer.sigma": {}, "observer.eta_f": {},
               "observer.lambda": {}},
     "torque_sensor": {"observer.bandwidth": {}},
-    "oracle": {"observer.bandwidth": {}},
+    "model_based": {"observer.bandwidth": {}},
     "momentum": {"observer.bandwidth": {}},
     "truth": {},                  # the true fault: only the detection settings
 }
 TRAIN_FAULTS = {"bias": [8.0, 64.0]}                            # N m, on every joint
 HELD_OUT_FAULTS = {"bias": [8.0, 16.0, 64.0], "incipient": [64.0]}
+# no divergence, and no false alarm in any run: a healthy joint of a faulty run that alarms is a
+# misisolated fault (the wrong module flagged), not only a nuisance
+CONSTRAINTS = {"diverged": 0, "false_alarms": 0, "faulty_false_alarms": 0}
 FDI = {"fdi.margin": {"low": 1.2, "high": 5.0}, "fdi.filter": {"low": 0.001, "high": 0.05}}
 
 
@@ -75,7 +80,8 @@ def tuning_file(arm: str, controller: str, observer: str, base: str, trials: int
         "recovery": {"time": 1.0, "tolerance": 0.1},
         "held_out": {"seed": {"from": 21, "to": 25}, "fault_kind": ["none", *HELD_OUT_FAULTS],
                      "fault_magnitude": HELD_OUT_FAULTS},
-        "tune": {"sampler": "tpe", "seed": 1, "trials": trials, "generation": GENERATION, "params": params},
+        "tune": {"sampler": "tpe", "seed": 1, "trials": trials, "generation": GENERATION, "params": params,
+                 "constraints": CONSTRAINTS},
     }
 
 

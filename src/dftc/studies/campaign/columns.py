@@ -16,7 +16,7 @@ import pyarrow as pa
 AXES = {
     "base": pa.string(),             # the base scenario (shipped name or path as the campaign wrote it)
     "controller": pa.string(),       # dftc | dftc_nocomp | pid | smc | computed_torque
-    "observer": pa.string(),         # local | torque_sensor | oracle
+    "observer": pa.string(),         # an observer level: local | torque_sensor | model_based | momentum | truth | a plugin's
     "regime": pa.string(),           # paper | practical (the DFTC gain regime)
     "gains": pa.string(),            # file | tuned (studies/tuned_gains.py)
     "preset": pa.string(),           # ideal | realistic

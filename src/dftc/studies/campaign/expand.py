@@ -23,7 +23,7 @@ import math
 
 from dftc.engine import noise
 from dftc.studies.regimes import variant
-from dftc.io.schema import LEVEL_ALIASES, ScenarioError, show
+from dftc.io.schema import ScenarioError, show
 from dftc.studies.campaign.model import FAULT_AXES, MAGNITUDE, Axis, Campaign
 from dftc.studies.tuned_gains import tuned_changes
 
@@ -102,7 +102,7 @@ def applies(path: str, d: dict) -> bool:
     kind, name = own
     if kind == "controller":
         return d["controller"] == name
-    return LEVEL_ALIASES.get(d["observer"], d["observer"]) == name
+    return d["observer"] == name
 
 
 def _outer(c: Campaign, base: str) -> list[dict]:
@@ -230,8 +230,7 @@ def scenario_of(c: Campaign, axes: dict, run_id: int):
     sc = variant(base, ctrl, regime, axes["observer"])
     changes = {**c.set, "name": run_name(c, run_id), "seed": axes["seed"], "preset": axes["preset"]}
     if axes.get("gains") == "tuned":      # the tuned file's gains over [set]'s (a dotted axis still wins)
-        level = LEVEL_ALIASES.get(axes["observer"], axes["observer"])
-        changes.update(tuned_changes(base.name, ctrl, level, c.tuned))
+        changes.update(tuned_changes(base.name, ctrl, axes["observer"], c.tuned))
     faults = fault_of(c, axes)
     if faults is not None:
         changes["faults"] = faults
@@ -302,7 +301,7 @@ def check_runs(c: Campaign) -> None:
             continue
         kind, name = own
         used = c.axes[kind].grid() if kind in c.axes else [_value(c, b, kind) for b in c.bases]
-        if name not in {LEVEL_ALIASES.get(u, u) for u in used}:
+        if name not in used:
             raise ScenarioError(f"axes.{path}: no run runs {kind} {name!r} (axes.{kind}), so the axis would "
                                 "change nothing")
     for base in c.bases:

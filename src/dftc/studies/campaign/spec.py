@@ -12,7 +12,8 @@ from pathlib import Path
 from dftc.io import realism
 from dftc.studies.regimes import controllers, observers
 from dftc.io.scenario import SHIPPED, Scenario, load as load_scenario, name_or_file, packaged, read_toml, shipped
-from dftc.io.schema import (LEVEL_ALIASES, MAX_SEED, REGIMES, TOP as SCENARIO_TOP, ScenarioError, check_tree,
+from dftc.io.levels import LEVEL_ALIASES, renamed_level
+from dftc.io.schema import (MAX_SEED, REGIMES, TOP as SCENARIO_TOP, ScenarioError, check_tree,
     choice, integer, name as check_name, near, num, show, text)
 
 from dftc.studies.campaign.expand import _base_controller, check_runs, count
@@ -129,11 +130,19 @@ def _is_sampler(path, v) -> bool:
     return bool(v) and set(v) <= {"from", "to", "uniform", "loguniform"}
 
 
+def _level(check):
+    """An observer axis's values by their current names (io/schema.py renamed_level)."""
+    def level(path, v):
+        return renamed_level(check(path, v))
+    level.json = check.json
+    return level
+
+
 def _axes(data, random: bool) -> tuple[dict, tuple]:
     if not isinstance(data, dict):
         raise ScenarioError(f"axes: expected a table, got {show(data)}")
     checks = {"controller": choice(*controllers(), plugins=True),
-              "observer": choice(*observers(), *LEVEL_ALIASES, plugins=True),
+              "observer": _level(choice(*observers(), *LEVEL_ALIASES, plugins=True)),
               "regime": choice(*REGIMES), "gains": choice(*GAINS),
               "preset": choice(*realism.PRESETS_NAMES), "seed": integer(0, MAX_SEED),
               "fault_kind": choice(*FAULT_KINDS), "fault_joint": _joint, "fault_onset": num(0.0, 3600.0)}
@@ -255,7 +264,7 @@ def _check_tuned(c: Campaign) -> None:
         levels = c.axes["observer"].grid() if "observer" in c.axes else (c.scenarios[base].observer["level"],)
         for ctrl in ctrls:
             for level in levels:
-                tuned_changes(c.scenarios[base].name, ctrl, LEVEL_ALIASES.get(level, level), c.tuned)
+                tuned_changes(c.scenarios[base].name, ctrl, level, c.tuned)
 
 
 def from_dict(raw: dict, source: str = "<dict>") -> Campaign:
