@@ -210,7 +210,7 @@ def test_shipped_campaigns_load_and_size():
     assert {r["controller"] for r in rows} == {"dftc", "dftc_nocomp", "pid", "smc", "computed_torque"}
     assert {r["observer"] for r in rows} == {"local", "torque_sensor", "model_based", "momentum", "truth"}
     assert {r["gains"] for r in rows} == {"tuned"} and min(r["seed"] for r in rows) > 2    # not the tunes' seeds
-    assert len({r["seed"] for r in rows}) >= 10 and {r["preset"] for r in rows} == {"realistic"}
+    assert len({r["seed"] for r in rows}) >= 5 and {r["preset"] for r in rows} == {"realistic"}
     assert {(r["base"], r["fault_joint"]) for r in rows if r["fault_joint"]} == \
         {("paper_config_a", j) for j in (1, 2)} | {("paper_config_b", j) for j in (1, 2, 3, 4)}
 

@@ -120,13 +120,25 @@ def test_tuned_entries_carry_the_shipped_tuned_gains_and_the_control_rows(tmp_pa
     assert any(e.run.controller["k2"] != R.STUDY_GAINS["controller.k2"] for e in tuned
                if e.labels["gains"] == "tuned" and e.labels["controller"] == "dftc")
     # the tuned and the study gains of one variant are different runs, with calibrations of their own,
-    # except where the tune's best was its trial 0, the file's own (the study) gains: the very same run
-    keys = {}
+    # except where its tune found no feasible trial (untuned: the study gains, the very same run) or its
+    # best was trial 0, the file's own (the study) gains: the same run for a DFTC controller, and for a
+    # baseline the same gains it uses (its [baselines] table and thresholds; the tuned file's unused
+    # [controller] fields are the base's)
+    from dftc.studies.tuned_gains import untuned
+    keys, runs = {}, {}
     for e in tuned:
         keys.setdefault((e.labels["controller"], e.labels["observer"]), {})[e.labels["gains"]] = R.run_key(e.run)
+        runs.setdefault((e.labels["controller"], e.labels["observer"]), {})[e.labels["gains"]] = e.run
     for (c, lv), k in keys.items():
+        if f"paper_config_a__{c}__{lv}" in untuned():
+            assert k["study"] == k["tuned"], (c, lv)
+            continue
         trial_0 = "with trial 0's gains" in load(tuned_path("paper_config_a", c, lv)).description
-        assert (k["study"] == k["tuned"]) == trial_0, (c, lv)
+        if c.startswith("dftc") or not trial_0:
+            assert (k["study"] == k["tuned"]) == trial_0, (c, lv)
+        else:
+            st, tu = runs[(c, lv)]["study"], runs[(c, lv)]["tuned"]
+            assert st.baselines == tu.baselines and st.fdi == tu.fdi and st.observer == tu.observer, (c, lv)
     assert sum(k["study"] != k["tuned"] for k in keys.values()) >= len(keys) // 2
     # every part removed together is the union of the cases; the preset off keeps the rate
     together = R.DIAGNOSIS_CASES["every part removed"]

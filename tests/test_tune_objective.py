@@ -138,3 +138,12 @@ def test_the_perfect_estimate_bound_is_the_faults_peak_against_the_threshold():
     # peaks 3.2, 3.2, 0.8 against the faulty joints' thresholds 3.0, 3.5, 0.5: two of three
     assert reachable(runs, joints, {"incipient": {"ramp": 1.0}}, 0.05) == pytest.approx(2 / 3)
     assert reachable([runs[5]], joints, {}, 0.05) is None
+
+
+def test_the_report_states_a_limit_on_false_alarms_in_the_faulty_runs_only_where_the_file_sets_one():
+    from types import SimpleNamespace
+    from dftc.studies.tune.objective import NO_LIMIT
+    from dftc.studies.tune.report import _faulty_limit
+    assert _faulty_limit(SimpleNamespace(constraints={"faulty_false_alarms": NO_LIMIT})) == ""
+    assert _faulty_limit(SimpleNamespace(constraints={"faulty_false_alarms": 0})) == \
+        ", and 0 in the faulty runs (healthy joints, or before the onset)"

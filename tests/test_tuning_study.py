@@ -59,3 +59,18 @@ def test_one_variant_end_to_end(tmp_path):
         assert not (tmp_path / "tuned" / f"{name}.toml").exists() and untuned(tmp_path / "tuned") == (name,)
     assert "| dftc, torque sensor: detects and isolates ≥ 95 % of faults within 50 ms | paper_config_a |" in text
     assert "; by kind: bias " in text and "(a perfect estimate: at most " in text
+
+
+def _held(err):
+    return {"recovery_error": {"median": err}}
+
+
+def test_the_local_goal_compares_each_variant_at_its_better_gains_and_a_missing_tune_runs_the_study_gains():
+    from dftc.studies.tuning_doc import best_tracking, shipped_gains
+    tuned_worse = {"held_out": {"study": _held(0.025), "tuned": _held(0.064)}}
+    assert best_tracking(tuned_worse) == ("study", " (study gains)")
+    assert best_tracking({"held_out": {"study": _held(None), "tuned": _held(0.5)}}) == ("tuned", " (tuned gains)")
+    assert shipped_gains(tuned_worse) == ("tuned", "")      # what the tuned set ships, better or not
+    untuned_row = {"held_out": {"study": _held(0.1)}}
+    assert shipped_gains(untuned_row) == ("study", " (no feasible trial: the study gains)")
+    assert best_tracking(None) == shipped_gains(None) == (None, "")

@@ -13,10 +13,15 @@ from dftc.io.atomic import write_text
 from dftc.io.toml_out import dumps
 from dftc.studies.campaign.expand import runs, scenario_of
 from dftc.studies.tune import objective, plots, study as st
-from dftc.studies.tune.objective import TERMS
+from dftc.studies.tune.objective import NO_LIMIT, TERMS
 
 BASE = "base"      # the file's own gains
 
+
+def _faulty_limit(tune) -> str:
+    """", and at most N in the faulty runs (...)" where the file limits them (no limit: empty)."""
+    n = tune.constraints.get("faulty_false_alarms", NO_LIMIT)
+    return "" if n >= NO_LIMIT else f", and {n} in the faulty runs (healthy joints, or before the onset)"
 
 def chosen(tune, results: list[dict], file_gains: dict | None = None) -> list[dict]:
     """The gains the held-out set runs: the Pareto front's first held_out_trials, or the best feasible
@@ -116,8 +121,8 @@ def markdown(tune, results, picks, train_base, held, importances, wall, kinds=()
     what = (f"objectives {', '.join(tune.objectives)} (Pareto front)" if tune.multi else f"weighted sum: {weights}")
     lines += ["", "## Objective", "",
               f"{what}; constraints: at most {tune.constraints['diverged']} runs that do not complete and "
-              f"{tune.constraints['false_alarms']} false alarms in the fault-free runs (an infeasible trial is "
-              "never best). Every term is 0 at best and capped at 10 (docs/TUNING_FILES.md).", "",
+              f"{tune.constraints['false_alarms']} false alarms in the fault-free runs{_faulty_limit(tune)} (an "
+              "infeasible trial is never best). Every term is 0 at best and capped at 10 (docs/TUNING_FILES.md).", "",
               f"Feasible trials: {sum(r['feasible'] for r in results)} of {len(results)}.", "",
               "## Chosen gains against the file's, evaluation and held-out sets", "",
               f"| gains, set | objective | diverged | false alarms | isolated within {tune.delay_scale * 1e3:g} ms | "
