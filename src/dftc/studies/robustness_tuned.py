@@ -8,6 +8,7 @@ from dftc.studies.robustness_cases import CONTROLLERS, FALSE_ALARM_BASE, GAINS, 
 from dftc.studies.robustness_format import _g, _pct, _q, _Study, _table
 from dftc.studies.robustness_stats import share, summarize
 from dftc.studies.robustness_verdicts import _passes_detection, verdicts
+from dftc.studies.tuned_gains import variant_name
 
 
 def gains_view(doc: dict, gains: str) -> _Study:
@@ -39,7 +40,7 @@ def after_tuning(doc: dict) -> list[str]:
     body = [[a["source"], a["claim"], a["measured"], f"**{a['verdict']}**", b["measured"], f"**{b['verdict']}**"]
             for a, b in zip(v["study"], v["tuned"])]
     where = doc["meta"].get("tuned_gains", "src/dftc/tuned")
-    used = {f"{r['scenario']}__{r['controller']}__{r['observer']}" for r in tuned_rows}
+    used = {variant_name(r["scenario"], r["controller"], r["observer"]) for r in tuned_rows}
     none = sorted(used & set(doc["meta"].get("untuned", [])))
     fallback = ([f"No trial of {len(none)} variants' tunes was feasible ({where}/untuned.json); their \"tuned\" "
                  f"rows run the study gains: {', '.join(none)}.", ""] if none else [])

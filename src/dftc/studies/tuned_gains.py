@@ -23,8 +23,13 @@ FDI_FIELDS = ("margin", "filter")
 UNTUNED = "untuned.json"      # {"variants": [<arm>__<controller>__<observer>, ...]}: no feasible trial
 
 
+def variant_name(arm: str, controller: str, observer: str) -> str:
+    """A tuned variant's name: its tune's, its file's stem and its entry in the index."""
+    return f"{arm}__{controller}__{observer}"
+
+
 def tuned_path(arm: str, controller: str, observer: str, folder=None) -> Path:
-    return Path(folder or TUNED_DIR) / f"{arm}__{controller}__{observer}.toml"
+    return Path(folder or TUNED_DIR) / f"{variant_name(arm, controller, observer)}.toml"
 
 
 def untuned(folder=None) -> tuple[str, ...]:

@@ -5,7 +5,7 @@ import shutil
 from pathlib import Path
 
 from dftc.io.atomic import write_text
-from dftc.studies.tuned_gains import TUNED_DIR, write_untuned
+from dftc.studies.tuned_gains import TUNED_DIR, variant_name, write_untuned
 
 GAINS = ("paper", "study", "tuned")
 
@@ -149,7 +149,7 @@ def write_doc(doc: dict, out: Path, docs: Path, tuned: Path | None = None) -> No
     Path(docs).mkdir(parents=True, exist_ok=True)
     none, names = [], []
     for r in rows:
-        name = f"{r['arm']}__{r['controller']}__{r['observer']}"
+        name = variant_name(r["arm"], r["controller"], r["observer"])
         src = out / name / "best.toml"
         names.append(name)
         if r["best"] is not None and src.is_file():

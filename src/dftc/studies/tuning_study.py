@@ -21,6 +21,7 @@ from dftc.io.atomic import write_text
 from dftc.io.scenario import shipped
 from dftc.io.toml_out import dumps
 from dftc.studies.regimes import CONTROLLERS, observers, variant
+from dftc.studies.tuned_gains import variant_name
 from dftc.studies.robustness_cases import STUDY_GAINS   # the gains of docs/ROBUSTNESS.md, on the practical regime
 
 ARMS = ("paper_config_a", "paper_config_b")
@@ -50,10 +51,6 @@ FDI = {"fdi.margin": {"low": 1.2, "high": 5.0}, "fdi.filter": {"low": 0.001, "hi
 
 def variants() -> list[tuple[str, str, str]]:
     return [(a, c, o) for a in ARMS for c in CONTROLLERS for o in observers()]
-
-
-def variant_name(arm: str, controller: str, observer: str) -> str:
-    return f"{arm}__{controller}__{observer}"
 
 
 def write_base(arm: str, folder: Path) -> Path:

@@ -39,6 +39,17 @@ def _base_controller(sc) -> str:
     return ct["kind"]
 
 
+def variants_run(c) -> list[tuple[str, str, str]]:
+    """Every (arm, controller, observer level) the campaign runs: its axes, or each base's own."""
+    out = []
+    for base in c.bases:
+        sc = c.scenarios[base]
+        ctrls = c.axes["controller"].grid() if "controller" in c.axes else (_base_controller(sc),)
+        levels = c.axes["observer"].grid() if "observer" in c.axes else (sc.observer["level"],)
+        out += [(sc.name, ctrl, level) for ctrl in ctrls for level in levels]
+    return out
+
+
 def _first_fault(sc) -> tuple[int | None, float | None]:
     if not sc.faults:
         return None, None

@@ -11,9 +11,9 @@ from dftc.io.atomic import write_text
 from dftc.io.machine import cpu_name
 from dftc.studies.outputs import json_safe
 from dftc.studies.campaign.model import MAGNITUDE, SEVERITY, Campaign
-from dftc.studies.campaign.expand import _base_controller
+from dftc.studies.campaign.expand import variants_run
 from dftc.studies.campaign.store import Store
-from dftc.studies.tuned_gains import untuned
+from dftc.studies.tuned_gains import untuned, variant_name
 from dftc.studies.campaign.summary import ENVELOPE_LEVEL
 
 COMMAND = "make campaign"
@@ -75,20 +75,11 @@ def _gains_used(c: Campaign) -> str:
     tuned = (f"each variant's tuned gains from {c.tuned}" if c.tuned else
              "each variant's tuned gains from src/dftc/tuned/ (make tuning: the best trial of a tune whose training "
              "runs were seeds 1 and 2; docs/TUNING.md)")
-    crossed = {f"{c.scenarios[b].name}__{ctrl}__{lvl}" for b in c.bases for ctrl in _grid(c, b, "controller")
-               for lvl in _grid(c, b, "observer")}
-    none = sorted(crossed & set(untuned(c.tuned)))
+    none = sorted({variant_name(*v) for v in variants_run(c)} & set(untuned(c.tuned)))
     fallback = (f" No trial of {len(none)} variants' tunes was feasible (untuned.json), so their tuned runs keep the "
                 f"file's gains: {', '.join(none)}." if none else "")
     return f" Gains (column gains): {own + ' and ' if 'file' in values else ''}{tuned}.{fallback}"
 
-
-def _grid(c: Campaign, base: str, axis: str) -> tuple:
-    """The values of a controller or observer axis, or the base's own."""
-    if axis in c.axes:
-        return tuple(c.axes[axis].grid())
-    sc = c.scenarios[base]
-    return (sc.observer["level"],) if axis == "observer" else (_base_controller(sc),)
 
 
 def rerun_command(c: Campaign, store: Store) -> str:

@@ -16,7 +16,7 @@ from dftc.io.levels import LEVEL_ALIASES, renamed_level
 from dftc.io.schema import (MAX_SEED, REGIMES, TOP as SCENARIO_TOP, ScenarioError, check_tree,
     choice, integer, name as check_name, near, num, show, text)
 
-from dftc.studies.campaign.expand import _base_controller, check_runs, count
+from dftc.studies.campaign.expand import check_runs, count, variants_run
 from dftc.studies.campaign.model import (  # noqa: F401  (the campaign's data, re-exported)
     MAX_RUNS, MAX_VALUES, MAX_BASES, MODES, FAULT_KINDS, GAINS, MAGNITUDE, SEVERITY, FAULT_DEFAULTS, STANDARD,
     FAULT_AXES, SAMPLERS, RESERVED, TOP, RECOVERY, Axis, Campaign)
@@ -131,7 +131,7 @@ def _is_sampler(path, v) -> bool:
 
 
 def _level(check):
-    """An observer axis's values by their current names (io/schema.py renamed_level)."""
+    """An observer axis's values by their current names (io/levels.py renamed_level)."""
     def level(path, v):
         return renamed_level(check(path, v))
     level.json = check.json
@@ -259,12 +259,8 @@ def _check_tuned(c: Campaign) -> None:
         if "tuned" in c.raw:
             raise ScenarioError("tuned: only with axes.gains = [..., \"tuned\"] (the runs that take the tuned gains)")
         return
-    for base in c.bases:
-        ctrls = c.axes["controller"].grid() if "controller" in c.axes else (_base_controller(c.scenarios[base]),)
-        levels = c.axes["observer"].grid() if "observer" in c.axes else (c.scenarios[base].observer["level"],)
-        for ctrl in ctrls:
-            for level in levels:
-                tuned_changes(c.scenarios[base].name, ctrl, level, c.tuned)
+    for arm, ctrl, level in variants_run(c):
+        tuned_changes(arm, ctrl, level, c.tuned)
 
 
 def from_dict(raw: dict, source: str = "<dict>") -> Campaign:
